@@ -1,1 +1,3 @@
-//! placeholder
+//! The NLP interface and its solver backends.
+pub mod problem;
+pub use problem::{EvalResult, Nlp, Sparsity};

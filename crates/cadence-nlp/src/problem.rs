@@ -1,0 +1,54 @@
+//! The nonlinear program as the solver sees it.
+//!
+//! `min f(x)  s.t.  g_l <= g(x) <= g_u,  x_l <= x <= x_u`, with a sparse constraint Jacobian
+//! and a sparse lower-triangle Hessian of the Lagrangian `sigma f + lambda^T g`, both with a
+//! structure fixed before the first iteration. Evaluations return `Err` with a reason when the
+//! point cannot be evaluated; the solver then shortens the step or stops with that reason.
+
+/// Sparse structure in triplet form (row, column); for the Hessian, only `row >= col`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sparsity {
+    pub rows: Vec<usize>,
+    pub cols: Vec<usize>,
+}
+
+impl Sparsity {
+    pub fn nnz(&self) -> usize {
+        self.rows.len()
+    }
+}
+
+pub type EvalResult = Result<(), String>;
+
+/// A nonlinear program. Implementations must be deterministic: the same `x` gives the same values.
+pub trait Nlp: Sync {
+    fn n_vars(&self) -> usize;
+    fn n_cons(&self) -> usize;
+    /// Variable bounds; use `f64::INFINITY` / `f64::NEG_INFINITY` for none.
+    fn var_bounds(&self, lower: &mut [f64], upper: &mut [f64]);
+    /// Constraint bounds; equal bounds make an equality.
+    fn con_bounds(&self, lower: &mut [f64], upper: &mut [f64]);
+    fn initial_point(&self, x: &mut [f64]);
+
+    fn objective(&self, x: &[f64]) -> Result<f64, String>;
+    fn gradient(&self, x: &[f64], grad: &mut [f64]) -> EvalResult;
+    fn constraints(&self, x: &[f64], g: &mut [f64]) -> EvalResult;
+
+    fn jacobian_sparsity(&self) -> Sparsity;
+    /// Values in the order of [`Nlp::jacobian_sparsity`].
+    fn jacobian_values(&self, x: &[f64], values: &mut [f64]) -> EvalResult;
+
+    fn hessian_sparsity(&self) -> Sparsity;
+    /// Values of the lower triangle of `obj_factor * H_f + sum lambda_i H_gi`, in the order of
+    /// [`Nlp::hessian_sparsity`].
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) -> EvalResult;
+
+    /// Optional variable names for messages (index -> name).
+    fn variable_name(&self, _index: usize) -> Option<String> {
+        None
+    }
+    /// Optional constraint names for messages.
+    fn constraint_name(&self, _index: usize) -> Option<String> {
+        None
+    }
+}
