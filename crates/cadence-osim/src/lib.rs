@@ -1,1 +1,13 @@
-//! placeholder
+//! Reading OpenSim files into Cadence: models (`.osim`, OpenSim 3.x and 4.x) and data
+//! (`.sto`/`.mot` storage tables, `.trc` marker trajectories).
+//!
+//! Every reader returns [`Error`] values that name the file, and where known the line and the
+//! element; none panics on bad input.
+
+pub mod error;
+pub mod storage;
+pub mod trc;
+
+pub use error::{Error, Result};
+pub use storage::{read_storage, write_storage, Table};
+pub use trc::{read_trc, MarkerTable};
