@@ -1,9 +1,14 @@
 //! Cadence's physics: multibody dynamics, muscle-tendon units and loads, written once and generic
 //! over the scalar type ([`scalar::Real`]) so that every derivative the optimiser sees is exact.
 
+pub mod activation;
 pub mod ad;
+pub mod crank;
 pub mod function;
+pub mod model;
 pub mod multibody;
+pub mod muscle;
+pub mod path;
 pub mod scalar;
 pub mod spatial;
 

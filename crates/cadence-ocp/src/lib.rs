@@ -6,6 +6,7 @@ pub mod assembly;
 pub mod block;
 pub mod blocks;
 pub mod problem;
+pub mod solve;
 pub mod transcription;
 pub mod trajectory;
 
@@ -14,3 +15,4 @@ pub use block::Block;
 pub use problem::*;
 pub use trajectory::Trajectory;
 pub use transcription::{transcribe, Scheme, Transcription};
+pub use solve::{OcpSolution, ProblemSize};

@@ -73,20 +73,40 @@ pub enum Points {
     /// Every collocation point (mesh points and, for Hermite-Simpson, midpoints).
     All,
     Mesh,
+    /// Mesh points but the last (where periodicity already implies the constraint).
+    MeshExceptLast,
     Midpoints,
     First,
     Last,
 }
 
-/// `lower <= block outputs <= upper` at the chosen points.
+/// One contribution to a path constraint: `coef * output j` is added to row `rows[j]`.
+#[derive(Clone)]
+pub struct PathPart {
+    pub term: Term,
+    pub rows: Vec<usize>,
+    pub coef: f64,
+}
+
+/// `lower <= sum of parts <= upper` at the chosen points: several blocks may add to the same
+/// rows (an equation of motion sums inverse dynamics, muscle moments and constraint forces).
 #[derive(Clone)]
 pub struct PathConstraint {
-    pub term: Term,
+    pub name: String,
+    pub parts: Vec<PathPart>,
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub points: Points,
-    /// Row scale: the constraint is `scale * output` (Park's defect scaling, for instance).
+    /// Row scale: the constraint is `scale * sum` (bounds are scaled alike).
     pub scale: f64,
+}
+
+impl PathConstraint {
+    /// A constraint made of one block, one row per output.
+    pub fn single(term: Term, lower: Vec<f64>, upper: Vec<f64>, points: Points) -> Self {
+        let rows = (0..term.block.n_out()).collect();
+        PathConstraint { name: term.name.clone(), parts: vec![PathPart { term, rows, coef: 1.0 }], lower, upper, points, scale: 1.0 }
+    }
 }
 
 /// How a cost term accumulates its integrand.
@@ -236,7 +256,7 @@ impl Problem {
             .dynamics
             .iter()
             .map(|d| &d.term)
-            .chain(self.path.iter().map(|p| &p.term))
+            .chain(self.path.iter().flat_map(|p| p.parts.iter().map(|q| &q.term)))
             .chain(self.costs.iter().map(|c| &c.term))
             .chain(self.averages.iter().map(|a| &a.term))
             .chain(self.corrections.iter().map(|c| &c.term));
@@ -260,8 +280,13 @@ impl Problem {
             }
         }
         for p in &self.path {
-            if p.lower.len() != p.term.block.n_out() || p.upper.len() != p.term.block.n_out() {
-                return Err(format!("path constraint '{}' needs one bound pair per output", p.term.name));
+            if p.lower.len() != p.upper.len() {
+                return Err(format!("path constraint '{}' needs one bound pair per row", p.name));
+            }
+            for part in &p.parts {
+                if part.rows.len() != part.term.block.n_out() || part.rows.iter().any(|&r| r >= p.lower.len()) {
+                    return Err(format!("path constraint '{}': part '{}' maps its outputs to rows that do not exist", p.name, part.term.name));
+                }
             }
         }
         for c in &self.corrections {

@@ -284,6 +284,7 @@ pub fn transcribe(problem: &Problem, scheme: Scheme, n_mesh: usize, guess: &Traj
             let on = match pc.points {
                 Points::All => true,
                 Points::Mesh => is_mesh(p),
+                Points::MeshExceptLast => is_mesh(p) && p != n_points - 1,
                 Points::Midpoints => !is_mesh(p),
                 Points::First => p == 0,
                 Points::Last => p == n_points - 1,
@@ -291,24 +292,26 @@ pub fn transcribe(problem: &Problem, scheme: Scheme, n_mesh: usize, guess: &Traj
             if !on {
                 continue;
             }
-            let targets = (0..pc.term.block.n_out())
+            let rows: Vec<usize> = (0..pc.lower.len())
                 .map(|j| {
-                    let r = nlp.add_row(
-                        format!("{} output {j} at t={:.4}", pc.term.name, tau[p] * fixed_duration),
+                    nlp.add_row(
+                        format!("{} row {j} at t={:.4}", pc.name, tau[p] * fixed_duration),
                         pc.lower[j] * pc.scale,
                         pc.upper[j] * pc.scale,
                         0.0,
-                    );
-                    vec![Target::Row(r, pc.scale)]
+                    )
                 })
                 .collect();
-            nlp.add_instance(Instance {
-                block: pc.term.block.clone(),
-                inputs: inputs_at(&pc.term, p)?,
-                params: params_at(&pc.term, p),
-                targets,
-                time_scale: None,
-            })?;
+            for part in &pc.parts {
+                let targets = part.rows.iter().map(|&j| vec![Target::Row(rows[j], pc.scale * part.coef)]).collect();
+                nlp.add_instance(Instance {
+                    block: part.term.block.clone(),
+                    inputs: inputs_at(&part.term, p)?,
+                    params: params_at(&part.term, p),
+                    targets,
+                    time_scale: None,
+                })?;
+            }
         }
     }
     // Quadrature weights per point, as multiples of h.

@@ -1,1 +1,5 @@
-//! placeholder
+//! Task builders: the built-in bicycle-rider model, the model-to-problem formulation, and the
+//! cycling task with its goals and initial guess.
+
+pub mod bike_rider;
+pub mod formulation;

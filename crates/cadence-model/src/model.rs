@@ -1,0 +1,95 @@
+//! A complete model: the multibody tree plus what acts on it (muscles, constraints, crank load).
+//! Built by the bicycle-rider builder or read from an OpenSim file; immutable once built and
+//! shared by every thread of a solve.
+
+use crate::activation::ActivationDynamics;
+use crate::crank::CrankLoad;
+use crate::multibody::{Multibody, PointConstraint};
+use crate::muscle::{DeGrooteFregly2016, MuscleOutput};
+use crate::path::GeometryPath;
+use crate::scalar::Real;
+
+/// The force model of a muscle.
+#[derive(Clone, Debug)]
+pub enum MuscleModel {
+    DeGrooteFregly2016(DeGrooteFregly2016),
+}
+
+/// A muscle-tendon unit: its path, its force model and its activation dynamics.
+#[derive(Clone, Debug)]
+pub struct Muscle {
+    pub name: String,
+    pub path: GeometryPath,
+    pub model: MuscleModel,
+    pub activation: ActivationDynamics,
+}
+
+impl Muscle {
+    pub fn max_isometric_force(&self) -> f64 {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => m.max_isometric_force,
+        }
+    }
+    /// True when the tendon is compliant (the muscle then has a normalised tendon force state).
+    pub fn compliant(&self) -> bool {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => !m.ignore_tendon_compliance,
+        }
+    }
+    /// Rigid-tendon force state at a muscle-tendon length and lengthening speed.
+    pub fn rigid<T: Real>(&self, a: T, l_mt: T, v_mt: T) -> MuscleOutput<T> {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => m.tendon_force_rigid(a, l_mt, v_mt),
+        }
+    }
+    /// Compliant-tendon state in implicit form (normalised tendon force and its derivative).
+    pub fn compliant_implicit<T: Real>(&self, a: T, l_mt: T, v_mt: T, f_t: T, df_t: T) -> MuscleOutput<T> {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => m.compliant_implicit(a, l_mt, v_mt, f_t, df_t),
+        }
+    }
+}
+
+/// A crank: the coordinate that turns it and the load that resists it.
+#[derive(Clone, Debug)]
+pub struct Crank {
+    pub coordinate: usize,
+    pub load: CrankLoad,
+}
+
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub name: String,
+    pub multibody: Multibody,
+    pub muscles: Vec<Muscle>,
+    pub constraints: Vec<PointConstraint>,
+    pub crank: Option<Crank>,
+}
+
+impl Model {
+    pub fn muscle_index(&self, name: &str) -> Option<usize> {
+        self.muscles.iter().position(|m| m.name == name)
+    }
+
+    /// Check every part against the tree; the message names the part.
+    pub fn validate(&self) -> Result<(), String> {
+        for m in &self.muscles {
+            m.path.validate(&self.multibody, &m.name)?;
+            m.activation.validate(&m.name)?;
+            match &m.model {
+                MuscleModel::DeGrooteFregly2016(d) => d.validate()?,
+            }
+        }
+        for c in &self.constraints {
+            if c.body_a >= self.multibody.bodies.len() || c.body_b >= self.multibody.bodies.len() {
+                return Err(format!("constraint '{}' refers to a body that does not exist", c.name));
+            }
+        }
+        if let Some(c) = &self.crank {
+            if c.coordinate >= self.multibody.nq() {
+                return Err(format!("crank coordinate index {} does not exist", c.coordinate));
+            }
+        }
+        Ok(())
+    }
+}

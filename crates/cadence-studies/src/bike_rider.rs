@@ -1,0 +1,430 @@
+//! The built-in bicycle-rider model: a planar rider with the pelvis on the saddle, two legs
+//! (hip, knee, ankle) with nine muscle groups each, feet on the pedals, and a crank.
+//!
+//! Segment inertias, joint geometry and muscle parameters are those of the OpenSim model
+//! `gait10dof18musc` (opensim-models collection; derived from Delp et al. 1990, IEEE TBME 37,
+//! and the Gait2392 model, for a 1.80 m, 75.16 kg subject), scaled to the rider: lengths with
+//! height / 1.80, masses with mass / 75.16, inertias with both, maximal isometric forces with
+//! (mass / 75.16)^(2/3) (force follows cross-sectional area under geometric similarity).
+//! Adaptations for cycling, made here: the knee keeps gait10dof18musc's coupled tibia
+//! translations, as natural cubic splines through the same knots; conditional path points that
+//! are active over most of the pedalling range are kept as fixed points and the others dropped;
+//! the moving (patellar) insertions of rectus femoris and vasti are fixed at their location for
+//! 60 degrees of knee flexion. Muscles use the DeGroote-Fregly 2016 model.
+
+use cadence_model::activation::ActivationDynamics;
+use cadence_model::crank::CrankLoad;
+use cadence_model::function::{CubicSpline, Function1};
+use cadence_model::model::{Crank, Model, Muscle, MuscleModel};
+use cadence_model::multibody::{joints, Body, Joint, JointAxis, JointKind, Motion, Multibody, PointConstraint, GROUND};
+use cadence_model::muscle::DeGrooteFregly2016;
+use cadence_model::path::{GeometryPath, PathPoint};
+use cadence_model::spatial::Transform;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Height and mass of the gait10dof18musc subject the tables below describe.
+const REF_HEIGHT: f64 = 1.80;
+const REF_MASS: f64 = 75.16;
+
+/// Rider and bicycle settings. Saddle position is that of the point the ischial tuberosities
+/// rest on, relative to the bottom bracket centre, in metres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BikeRiderParams {
+    pub height_m: f64,
+    pub mass_kg: f64,
+    /// Horizontal distance of the saddle point behind the bottom bracket.
+    pub saddle_setback_m: f64,
+    /// Vertical height of the saddle point above the bottom bracket.
+    pub saddle_height_m: f64,
+    pub crank_length_m: f64,
+    /// Pelvis rotation about the lateral axis (OpenSim pelvis_tilt; negative tilts forward).
+    pub pelvis_tilt_deg: f64,
+    /// How the foot is held on the pedal.
+    pub pedal: PedalConnection,
+    /// Spring stiffness (N/m) when `pedal = "spring"`.
+    pub pedal_spring_stiffness: f64,
+    /// Muscles with compliant tendons (normalised tendon force state) instead of rigid.
+    pub compliant_tendons: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PedalConnection {
+    /// Holonomic point constraint at the pedal spindle (Lagrange multipliers).
+    Constraint,
+    /// Stiff linear spring between cleat and spindle.
+    Spring,
+}
+
+impl Default for BikeRiderParams {
+    fn default() -> Self {
+        BikeRiderParams {
+            height_m: 1.80,
+            mass_kg: 75.0,
+            saddle_setback_m: 0.20,
+            saddle_height_m: 0.67,
+            crank_length_m: 0.170,
+            pelvis_tilt_deg: -20.0,
+            pedal: PedalConnection::Constraint,
+            pedal_spring_stiffness: 1e5,
+            compliant_tendons: false,
+        }
+    }
+}
+
+impl BikeRiderParams {
+    /// Check ranges; the message names the key and the expected range.
+    pub fn validate(&self) -> Result<(), String> {
+        let checks: [(&str, f64, f64, f64); 7] = [
+            ("height_m", self.height_m, 1.2, 2.3),
+            ("mass_kg", self.mass_kg, 30.0, 200.0),
+            ("saddle_setback_m", self.saddle_setback_m, -0.2, 0.5),
+            ("saddle_height_m", self.saddle_height_m, 0.3, 1.2),
+            ("crank_length_m", self.crank_length_m, 0.1, 0.25),
+            ("pelvis_tilt_deg", self.pelvis_tilt_deg, -80.0, 40.0),
+            ("pedal_spring_stiffness", self.pedal_spring_stiffness, 1e2, 1e8),
+        ];
+        for (key, v, lo, hi) in checks {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err(format!("model.{key} = {v} is out of range: expected a number in [{lo}, {hi}]"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One leg segment of gait10dof18musc: mass (kg), centre of mass (m), inertia xx, yy, zz (kg m^2).
+struct Segment {
+    name: &'static str,
+    mass: f64,
+    com: [f64; 3],
+    inertia: [f64; 3],
+}
+
+const SEGMENTS: [Segment; 5] = [
+    Segment { name: "femur", mass: 9.3014, com: [0.0, -0.17, 0.0], inertia: [0.1339, 0.0351, 0.1412] },
+    Segment { name: "tibia", mass: 3.7075, com: [0.0, -0.1867, 0.0], inertia: [0.0504, 0.0051, 0.0511] },
+    Segment { name: "talus", mass: 0.1, com: [0.0, 0.0, 0.0], inertia: [0.001, 0.001, 0.001] },
+    Segment { name: "calcn", mass: 1.25, com: [0.1, 0.03, 0.0], inertia: [0.0014, 0.0039, 0.0041] },
+    Segment { name: "toes", mass: 0.2166, com: [0.0346, 0.006, 0.0175], inertia: [0.0001, 0.0002, 0.0001] },
+];
+
+/// Hip centre in the pelvis frame (right side; z mirrors on the left).
+const HIP_IN_PELVIS: [f64; 3] = [-0.0707, -0.0661, 0.0835];
+/// Ischial tuberosity (hamstrings origin) in the pelvis frame, less 2 cm of soft tissue.
+const SEAT_IN_PELVIS: [f64; 3] = [-0.126, -0.123, 0.0];
+const ANKLE_IN_TIBIA: [f64; 3] = [0.0, -0.43, 0.0];
+const CALCN_IN_TALUS: [f64; 3] = [-0.04877, -0.04195, 0.00792];
+const TOES_IN_CALCN: [f64; 3] = [0.1788, -0.002, 0.00108];
+/// Pedal spindle under the first metatarsal head, in the calcn frame (this builder's choice).
+const CLEAT_IN_CALCN: [f64; 3] = [0.16, -0.04, 0.0];
+
+/// Knee tibia translation along femur x and y as functions of knee angle (gait10dof18musc knots).
+const KNEE_TX: ([f64; 12], [f64; 12]) = (
+    [-2.0944, -1.74533, -1.39626, -1.0472, -0.698132, -0.349066, -0.174533, 0.197344, 0.337395, 0.490178, 1.52146, 2.0944],
+    [-0.0032, 0.00179, 0.00411, 0.0041, 0.00212, -0.001, -0.0031, -0.005227, -0.005435, -0.005574, -0.005435, -0.00525],
+);
+const KNEE_TY: ([f64; 7], [f64; 7]) = (
+    [-2.0944, -1.22173, -0.523599, -0.349066, -0.174533, 0.159149, 2.0944],
+    [-0.4226, -0.4082, -0.399, -0.3976, -0.3966, -0.395264, -0.396],
+);
+
+/// A muscle group: name, F_max (N), l_opt (m), l_slack (m), pennation (rad), path points.
+struct MuscleGroup {
+    name: &'static str,
+    f_max: f64,
+    l_opt: f64,
+    l_slack: f64,
+    pennation: f64,
+    points: &'static [(&'static str, [f64; 3])],
+}
+
+/// gait10dof18musc right-leg muscles (all with v_max = 10 l_opt/s).
+const MUSCLES: [MuscleGroup; 9] = [
+    MuscleGroup {
+        name: "iliopsoas",
+        f_max: 2342.0,
+        l_opt: 0.1,
+        l_slack: 0.16,
+        pennation: 0.13962634,
+        points: &[
+            ("pelvis", [-0.0647, 0.0887, 0.0289]),
+            ("pelvis", [-0.0238, -0.057, 0.0759]),
+            ("pelvis", [-0.0288, -0.0805, 0.0816]),
+            ("femur", [0.0016, -0.0507, 0.0038]),
+            ("femur", [-0.0188, -0.0597, 0.0104]),
+        ],
+    },
+    MuscleGroup {
+        name: "glut_max",
+        f_max: 1944.0,
+        l_opt: 0.147,
+        l_slack: 0.127,
+        pennation: 0.0,
+        points: &[
+            ("pelvis", [-0.1349, 0.0176, 0.0563]),
+            ("pelvis", [-0.1376, -0.052, 0.0914]),
+            ("femur", [-0.0426, -0.053, 0.0293]),
+            ("femur", [-0.0156, -0.1016, 0.0419]),
+        ],
+    },
+    MuscleGroup {
+        name: "vasti",
+        f_max: 5000.0,
+        l_opt: 0.087,
+        l_slack: 0.136,
+        pennation: 0.05235988,
+        points: &[
+            ("femur", [0.029, -0.1924, 0.031]),
+            ("femur", [0.0335, -0.2084, 0.0285]),
+            ("femur", [0.0343, -0.403, 0.0055]),
+            ("tibia", [0.0366, 0.0249, 0.0018]),
+        ],
+    },
+    MuscleGroup {
+        name: "rect_fem",
+        f_max: 1169.0,
+        l_opt: 0.114,
+        l_slack: 0.31,
+        pennation: 0.08726646,
+        points: &[
+            ("pelvis", [-0.0295, -0.0311, 0.0968]),
+            ("femur", [0.0334, -0.403, 0.0019]),
+            ("tibia", [0.0366, 0.0249, 0.0014]),
+        ],
+    },
+    MuscleGroup {
+        name: "hamstrings",
+        f_max: 2700.0,
+        l_opt: 0.109,
+        l_slack: 0.326,
+        pennation: 0.0,
+        points: &[
+            ("pelvis", [-0.12596, -0.10257, 0.06944]),
+            ("tibia", [-0.0301, -0.036, 0.02943]),
+            ("tibia", [-0.0234, -0.0563, 0.0343]),
+        ],
+    },
+    MuscleGroup {
+        name: "bifemsh",
+        f_max: 804.0,
+        l_opt: 0.173,
+        l_slack: 0.089,
+        pennation: 0.40142573,
+        points: &[
+            ("femur", [0.005, -0.2111, 0.0234]),
+            ("tibia", [-0.0301, -0.036, 0.02943]),
+            ("tibia", [-0.0234, -0.0563, 0.0343]),
+        ],
+    },
+    MuscleGroup {
+        name: "gastroc",
+        f_max: 2500.0,
+        l_opt: 0.06,
+        l_slack: 0.39,
+        pennation: 0.29670597,
+        points: &[("femur", [-0.019, -0.3929, -0.0235]), ("calcn", [0.0, 0.031, -0.0053])],
+    },
+    MuscleGroup {
+        name: "soleus",
+        f_max: 5137.0,
+        l_opt: 0.05,
+        l_slack: 0.25,
+        pennation: 0.43633231,
+        points: &[("tibia", [-0.0024, -0.1533, 0.0071]), ("calcn", [0.0, 0.031, -0.0053])],
+    },
+    MuscleGroup {
+        name: "tib_ant",
+        f_max: 3000.0,
+        l_opt: 0.098,
+        l_slack: 0.223,
+        pennation: 0.08726646,
+        points: &[
+            ("tibia", [0.0179, -0.1624, 0.0115]),
+            ("tibia", [0.0329, -0.3951, -0.0177]),
+            ("calcn", [0.1166, 0.0178, -0.0305]),
+        ],
+    },
+];
+
+/// Names of the built-in model's coordinates, in order.
+pub const COORDINATES: [&str; 7] =
+    ["crank_angle", "hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l"];
+
+/// Where the builder put things, for the task builder and the outputs.
+#[derive(Clone, Debug)]
+pub struct BikeRiderLayout {
+    pub crank_coordinate: usize,
+    /// Per side (right, left): hip, knee, ankle coordinate indices.
+    pub leg_coordinates: [[usize; 3]; 2],
+    pub calcn: [usize; 2],
+    pub crank_body: usize,
+    pub cleat_in_calcn: [f64; 3],
+    /// Pedal spindle in the crank frame, per side.
+    pub spindle_in_crank: [[f64; 3]; 2],
+    pub pedal_spring_stiffness: Option<f64>,
+}
+
+/// Build the model and its layout.
+pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRiderLayout), String> {
+    params.validate()?;
+    let sl = params.height_m / REF_HEIGHT;
+    let sm = params.mass_kg / REF_MASS;
+    let sf = sm.powf(2.0 / 3.0);
+    let scale3 = |v: [f64; 3]| [v[0] * sl, v[1] * sl, v[2] * sl];
+    let mirror = |v: [f64; 3], side: usize| if side == 0 { v } else { [v[0], v[1], -v[2]] };
+    let err = |e: cadence_model::multibody::TreeError| e.0;
+
+    let mut mb = Multibody::new([0.0, -9.80665, 0.0]);
+    let id = Transform::identity();
+    // Crank: pin about -z at the bottom bracket (ground origin), so that forward pedalling (top
+    // pedal moving forward, +x) increases the crank angle. Angle 0: right pedal at top dead centre.
+    let crank_frame = Transform::from_xyz([0.0, 0.0, 0.0], [PI, 0.0, 0.0]);
+    let crank_coord = joints::coord("crank_angle", Motion::Rotation, [-2.0 * PI, 6.0 * PI], 0.0);
+    let crank_body = mb
+        .add_body(
+            Body::new("crank", 0.5, [0.0, 0.0, 0.0], [0.001, 0.001, 0.005, 0.0, 0.0, 0.0]),
+            joints::pin("crank_pin", GROUND, crank_frame, id, 0),
+            vec![crank_coord],
+        )
+        .map_err(err)?;
+    // Pelvis welded to the saddle.
+    let tilt = params.pelvis_tilt_deg.to_radians();
+    let seat = scale3(SEAT_IN_PELVIS);
+    let (c, s) = (tilt.cos(), tilt.sin());
+    let seat_rot = [c * seat[0] - s * seat[1], s * seat[0] + c * seat[1], 0.0];
+    let pelvis_pos = [-params.saddle_setback_m - seat_rot[0], params.saddle_height_m - seat_rot[1], 0.0];
+    let pelvis = mb
+        .add_body(
+            Body::new("pelvis", 11.777 * sm, scale3([-0.0707, 0.0, 0.0]), [0.1028 * sm * sl * sl, 0.0871 * sm * sl * sl, 0.0579 * sm * sl * sl, 0.0, 0.0, 0.0]),
+            joints::weld("saddle", GROUND, Transform::from_xyz(pelvis_pos, [0.0, 0.0, tilt]), id),
+            vec![],
+        )
+        .map_err(err)?;
+
+    let spline = |x: &[f64], y: &[f64]| -> Result<Function1, String> {
+        let ys: Vec<f64> = y.iter().map(|v| v * sl).collect();
+        Ok(Function1::Spline(CubicSpline::natural(x, &ys)?))
+    };
+    let knee_tx = spline(&KNEE_TX.0, &KNEE_TX.1)?;
+    let knee_ty = spline(&KNEE_TY.0, &KNEE_TY.1)?;
+
+    let mut leg_coordinates = [[0; 3]; 2];
+    let mut calcn = [0; 2];
+    let mut body_of = vec![vec![]; 2];
+    for (side, suffix) in ["r", "l"].iter().enumerate() {
+        let seg_body = |i: usize| {
+            let sg = &SEGMENTS[i];
+            Body::new(
+                &format!("{}_{suffix}", sg.name),
+                sg.mass * sm,
+                mirror(scale3(sg.com), side),
+                [sg.inertia[0] * sm * sl * sl, sg.inertia[1] * sm * sl * sl, sg.inertia[2] * sm * sl * sl, 0.0, 0.0, 0.0],
+            )
+        };
+        let q0 = mb.nq();
+        let hip = mb
+            .add_body(
+                seg_body(0),
+                joints::pin(&format!("hip_{suffix}"), pelvis, Transform::from_xyz(mirror(scale3(HIP_IN_PELVIS), side), [0.0; 3]), id, q0),
+                vec![joints::coord(&format!("hip_flexion_{suffix}"), Motion::Rotation, [-0.5, 2.2], 0.8)],
+            )
+            .map_err(err)?;
+        // Knee: tibia translates along the femur frame's x and y as functions of the knee angle,
+        // then rotates about z (OpenSim CustomJoint order: translations in the parent frame).
+        let kq = mb.nq();
+        let knee = Joint {
+            name: format!("knee_{suffix}"),
+            kind: JointKind::Custom,
+            parent: hip,
+            child: 0,
+            parent_offset: id,
+            child_offset: id,
+            axes: vec![
+                JointAxis { motion: Motion::Translation, axis: [1.0, 0.0, 0.0], coordinate: Some(kq), function: knee_tx.clone() },
+                JointAxis { motion: Motion::Translation, axis: [0.0, 1.0, 0.0], coordinate: Some(kq), function: knee_ty.clone() },
+                JointAxis { motion: Motion::Rotation, axis: [0.0, 0.0, 1.0], coordinate: Some(kq), function: Function1::identity() },
+            ],
+        };
+        let tibia = mb
+            .add_body(seg_body(1), knee, vec![joints::coord(&format!("knee_angle_{suffix}"), Motion::Rotation, [-2.4, 0.1], -1.0)])
+            .map_err(err)?;
+        let aq = mb.nq();
+        let talus = mb
+            .add_body(
+                seg_body(2),
+                joints::pin(&format!("ankle_{suffix}"), tibia, Transform::from_xyz(scale3(ANKLE_IN_TIBIA), [0.0; 3]), id, aq),
+                vec![joints::coord(&format!("ankle_angle_{suffix}"), Motion::Rotation, [-1.0, 0.8], 0.0)],
+            )
+            .map_err(err)?;
+        let cal = mb
+            .add_body(seg_body(3), joints::weld(&format!("subtalar_{suffix}"), talus, Transform::from_xyz(mirror(scale3(CALCN_IN_TALUS), side), [0.0; 3]), id), vec![])
+            .map_err(err)?;
+        mb.add_body(seg_body(4), joints::weld(&format!("mtp_{suffix}"), cal, Transform::from_xyz(mirror(scale3(TOES_IN_CALCN), side), [0.0; 3]), id), vec![])
+            .map_err(err)?;
+        leg_coordinates[side] = [q0, kq, aq];
+        calcn[side] = cal;
+        body_of[side] = vec![("pelvis", pelvis), ("femur", hip), ("tibia", tibia), ("calcn", cal)];
+    }
+
+    let mut muscles = vec![];
+    for (side, suffix) in ["r", "l"].iter().enumerate() {
+        for g in &MUSCLES {
+            let points = g
+                .points
+                .iter()
+                .map(|(seg, loc)| {
+                    let body = body_of[side].iter().find(|(n, _)| n == seg).map(|(_, b)| *b).expect("segment table names a known body");
+                    PathPoint::fixed(body, mirror(scale3(*loc), side))
+                })
+                .collect();
+            let name = format!("{}_{suffix}", g.name);
+            let mut m = DeGrooteFregly2016::new(&name, g.f_max * sf, g.l_opt * sl, g.l_slack * sl, g.pennation);
+            m.ignore_tendon_compliance = !params.compliant_tendons;
+            muscles.push(Muscle {
+                name,
+                path: GeometryPath::new(points),
+                model: MuscleModel::DeGrooteFregly2016(m),
+                activation: ActivationDynamics::default(),
+            });
+        }
+    }
+
+    let cleat = scale3(CLEAT_IN_CALCN);
+    let l = params.crank_length_m;
+    // Crank frame y is ground -y at angle 0, so the right spindle at top dead centre is -y.
+    let spindle = [[0.0, -l, 0.0], [0.0, l, 0.0]];
+    let mut constraints = vec![];
+    if params.pedal == PedalConnection::Constraint {
+        for side in 0..2 {
+            constraints.push(PointConstraint {
+                name: format!("pedal_{}", ["r", "l"][side]),
+                body_a: calcn[side],
+                point_a: cleat,
+                body_b: crank_body,
+                point_b: spindle[side],
+                directions: vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            });
+        }
+    }
+    let model = Model {
+        name: "bicycle-rider".into(),
+        multibody: mb,
+        muscles,
+        constraints,
+        crank: Some(Crank { coordinate: 0, load }),
+    };
+    model.validate()?;
+    let layout = BikeRiderLayout {
+        crank_coordinate: 0,
+        leg_coordinates,
+        calcn,
+        crank_body,
+        cleat_in_calcn: cleat,
+        spindle_in_crank: spindle,
+        pedal_spring_stiffness: (params.pedal == PedalConnection::Spring).then_some(params.pedal_spring_stiffness),
+    };
+    Ok((model, layout))
+}

@@ -1,0 +1,468 @@
+//! From a [`Model`] to the dynamics of an optimal control [`Problem`].
+//!
+//! Implicit formulation (the default; cheaper and sparser than forward dynamics):
+//! - states `q`, `qdot`, activations `a` (and normalised tendon forces `f_t` for compliant
+//!   tendons); controls `qddot`, excitations `e` (and `df_t/dt`), constraint multipliers;
+//! - at every collocation point the equations of motion as residuals
+//!   `ID(q, qdot, qddot) - sum muscle moments - J^T lambda + crank load = 0`, split into blocks:
+//!   one inverse-dynamics block per subtree of ground, one block per muscle (reading only the
+//!   coordinates it spans), one per constraint, one for the crank load;
+//! - holonomic constraints `phi(q) = 0` with the projection of Bordalba et al. 2023 (as Moco
+//!   does for trapezoidal transcription): `phi`, `phi_dot`, `phi_ddot` at mesh points, `phi_ddot`
+//!   at midpoints, and slack variables `mu`, `nu` that add `J^T mu` / `J^T nu` to the position and
+//!   velocity defects so the discrete trajectory can stay on the constraint manifold.
+
+use cadence_model::ad::VectorFn;
+use cadence_model::model::Model;
+use cadence_model::multibody::Multibody;
+use cadence_model::spatial::Vec3;
+use cadence_model::Real;
+use cadence_ocp::blocks::Identity;
+use cadence_ocp::{Duration, DefectCorrection, Dynamics, PathConstraint, PathPart, Points, Problem, Term, VarRef, VarSpec};
+use std::sync::Arc;
+
+/// Full-length vector with `vals` at `idx` and zero elsewhere.
+fn scatter<T: Real>(n: usize, idx: &[usize], vals: &[T]) -> Vec<T> {
+    let mut v = vec![T::zero(); n];
+    for (&i, &x) in idx.iter().zip(vals) {
+        v[i] = x;
+    }
+    v
+}
+
+/// Inverse dynamics of one subtree of ground, plus the crank load on its crank coordinate.
+/// Inputs: q, qdot, qddot of `coords`; outputs: one residual per coordinate. Params: `[t]`.
+pub struct InverseDynamicsBlock {
+    pub model: Arc<Model>,
+    pub coords: Vec<usize>,
+}
+
+impl VectorFn for InverseDynamicsBlock {
+    fn n_in(&self) -> usize {
+        3 * self.coords.len()
+    }
+    fn n_out(&self) -> usize {
+        self.coords.len()
+    }
+    fn eval<T: Real>(&self, x: &[T], p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let nq = mb.nq();
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let qd = scatter(nq, &self.coords, &x[n..2 * n]);
+        let qdd = scatter(nq, &self.coords, &x[2 * n..]);
+        let tau = mb.inverse_dynamics(&q, &qd, &qdd, &[]);
+        for (j, &c) in self.coords.iter().enumerate() {
+            out[j] = tau[c];
+        }
+        if let Some(crank) = &self.model.crank {
+            if let Some(j) = self.coords.iter().position(|&c| c == crank.coordinate) {
+                let c = crank.coordinate;
+                // Residual = ID - applied force; the load's generalised force is negative.
+                out[j] -= crank.load.generalized_force(T::cst(p[0]), q[c], qd[c], qdd[c]);
+            }
+        }
+    }
+}
+
+/// What a muscle block reads besides the coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TendonState {
+    /// Rigid tendon: inputs `q, qdot, a` of the spanned coordinates.
+    Rigid,
+    /// Compliant tendon: the tension is `f_t F_max`; inputs `q, f_t`.
+    Compliant,
+}
+
+/// `F dL/dq` for each spanned coordinate (the muscle's share of the residual, which has the
+/// applied generalised force `-F dL/dq` moved to the left-hand side).
+pub struct MuscleMomentBlock {
+    pub model: Arc<Model>,
+    pub muscle: usize,
+    pub coords: Vec<usize>,
+    pub tendon: TendonState,
+}
+
+impl VectorFn for MuscleMomentBlock {
+    fn n_in(&self) -> usize {
+        match self.tendon {
+            TendonState::Rigid => 2 * self.coords.len() + 1,
+            TendonState::Compliant => self.coords.len() + 1,
+        }
+    }
+    fn n_out(&self) -> usize {
+        self.coords.len()
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let m = &self.model.muscles[self.muscle];
+        let nq = mb.nq();
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let zero = vec![T::zero(); nq];
+        let (kin, f) = match self.tendon {
+            TendonState::Rigid => {
+                let qd = scatter(nq, &self.coords, &x[n..2 * n]);
+                let kin = mb.kinematics(&q, &qd, &zero);
+                let l = m.path.length(mb, &kin, &q);
+                let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
+                let f = m.rigid(x[2 * n], l, v).tendon_force;
+                (kin, f)
+            }
+            TendonState::Compliant => (mb.kinematics(&q, &zero, &zero), x[n] * m.max_isometric_force()),
+        };
+        let grad = m.path.length_gradient(mb, &kin, &q);
+        for (j, &c) in self.coords.iter().enumerate() {
+            out[j] = f * grad[c];
+        }
+    }
+}
+
+/// Compliant-tendon equilibrium residual; inputs `q, qdot` (spanned), `a, f_t, df_t`.
+pub struct MuscleEquilibriumBlock {
+    pub model: Arc<Model>,
+    pub muscle: usize,
+    pub coords: Vec<usize>,
+}
+
+impl VectorFn for MuscleEquilibriumBlock {
+    fn n_in(&self) -> usize {
+        2 * self.coords.len() + 3
+    }
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let m = &self.model.muscles[self.muscle];
+        let nq = mb.nq();
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let qd = scatter(nq, &self.coords, &x[n..2 * n]);
+        let kin = mb.kinematics(&q, &qd, &vec![T::zero(); nq]);
+        let l = m.path.length(mb, &kin, &q);
+        let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
+        out[0] = m.compliant_implicit(x[2 * n], l, v, x[2 * n + 1], x[2 * n + 2]).equilibrium_residual;
+    }
+}
+
+/// Activation dynamics of one muscle: inputs `e, a`, output `da/dt`.
+pub struct ActivationBlock {
+    pub model: Arc<Model>,
+    pub muscle: usize,
+}
+
+impl VectorFn for ActivationBlock {
+    fn n_in(&self) -> usize {
+        2
+    }
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        out[0] = self.model.muscles[self.muscle].activation.derivative(x[0], x[1]);
+    }
+}
+
+/// A holonomic constraint at position (0), velocity (1) or acceleration (2) level.
+/// Inputs: q (then qdot, qddot) of `coords`; one output per constrained direction.
+pub struct ConstraintBlock {
+    pub model: Arc<Model>,
+    pub constraint: usize,
+    pub coords: Vec<usize>,
+    pub level: usize,
+}
+
+impl VectorFn for ConstraintBlock {
+    fn n_in(&self) -> usize {
+        (self.level + 1) * self.coords.len()
+    }
+    fn n_out(&self) -> usize {
+        self.model.constraints[self.constraint].len()
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let nq = mb.nq();
+        let zero = vec![T::zero(); nq];
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let qd = if self.level >= 1 { scatter(nq, &self.coords, &x[n..2 * n]) } else { zero.clone() };
+        let qdd = if self.level >= 2 { scatter(nq, &self.coords, &x[2 * n..]) } else { zero };
+        let kin = mb.kinematics(&q, &qd, &qdd);
+        let c = &self.model.constraints[self.constraint];
+        let v = match self.level {
+            0 => c.position_error(mb, &kin),
+            1 => c.velocity_error(mb, &kin),
+            _ => c.acceleration_error(mb, &kin),
+        };
+        out.copy_from_slice(&v);
+    }
+}
+
+/// `J^T lambda` of one constraint for `coords`: inputs q of `coords`, then one multiplier per
+/// direction. The same block gives constraint forces (multipliers) and the defect projections
+/// (slacks).
+pub struct ConstraintJacobianTransposeBlock {
+    pub model: Arc<Model>,
+    pub constraint: usize,
+    pub coords: Vec<usize>,
+}
+
+impl VectorFn for ConstraintJacobianTransposeBlock {
+    fn n_in(&self) -> usize {
+        self.coords.len() + self.model.constraints[self.constraint].len()
+    }
+    fn n_out(&self) -> usize {
+        self.coords.len()
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let nq = mb.nq();
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let zero = vec![T::zero(); nq];
+        let kin = mb.kinematics(&q, &zero, &zero);
+        let c = &self.model.constraints[self.constraint];
+        let ja = mb.point_jacobian(&kin, c.body_a, &Vec3::cst(c.point_a));
+        let jb = mb.point_jacobian(&kin, c.body_b, &Vec3::cst(c.point_b));
+        for (j, &coord) in self.coords.iter().enumerate() {
+            let col = ja[coord] - jb[coord];
+            let mut s = T::zero();
+            for (d, dir) in c.directions.iter().enumerate() {
+                s += Vec3::cst(*dir).dot(&col) * x[n + d];
+            }
+            out[j] = s;
+        }
+    }
+}
+
+/// Bounds of the implicit formulation's auxiliary variables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImplicitOptions {
+    /// The task makes q and qdot periodic: position and velocity constraints are then implied
+    /// at the last mesh point and are not imposed there again (that would make rows dependent).
+    pub periodic: bool,
+    pub speed: f64,
+    pub acceleration: f64,
+    pub multiplier: f64,
+    pub slack: f64,
+    pub activation: [f64; 2],
+    pub tendon_force: [f64; 2],
+    pub tendon_force_rate: f64,
+}
+
+impl Default for ImplicitOptions {
+    fn default() -> Self {
+        ImplicitOptions {
+            periodic: false,
+            speed: 50.0,
+            acceleration: 2000.0,
+            multiplier: 1e4,
+            slack: 1.0,
+            activation: [0.01, 1.0],
+            tendon_force: [0.0, 5.0],
+            tendon_force_rate: 100.0,
+        }
+    }
+}
+
+/// Indices of the formulation's variables in the problem.
+#[derive(Clone, Debug, Default)]
+pub struct VariableLayout {
+    pub q: Vec<usize>,
+    pub qd: Vec<usize>,
+    pub a: Vec<usize>,
+    /// Normalised tendon force state per muscle (compliant muscles only).
+    pub ft: Vec<Option<usize>>,
+    pub qdd: Vec<usize>,
+    pub e: Vec<usize>,
+    pub dft: Vec<Option<usize>>,
+    /// Per constraint, one multiplier control per direction.
+    pub lambda: Vec<Vec<usize>>,
+}
+
+/// The implicit dynamics of `model` as a [`Problem`] with no goals yet.
+pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &ImplicitOptions) -> Result<(Problem, VariableLayout), String> {
+    model.validate()?;
+    let mb = &model.multibody;
+    let nq = mb.nq();
+    let mut prob = Problem::new(duration);
+    let mut lay = VariableLayout::default();
+    for c in &mb.coordinates {
+        lay.q.push(prob.add_state(VarSpec::new(c.name.clone(), c.range[0], c.range[1])));
+    }
+    for c in &mb.coordinates {
+        lay.qd.push(prob.add_state(VarSpec::new(format!("{}_speed", c.name), -bounds.speed, bounds.speed)));
+    }
+    for m in &model.muscles {
+        lay.a.push(prob.add_state(VarSpec::new(format!("{}_activation", m.name), bounds.activation[0], bounds.activation[1])));
+    }
+    for m in &model.muscles {
+        lay.ft.push(m.compliant().then(|| {
+            prob.add_state(VarSpec::new(format!("{}_tendon_force", m.name), bounds.tendon_force[0], bounds.tendon_force[1]))
+        }));
+    }
+    for c in &mb.coordinates {
+        lay.qdd.push(prob.add_control(VarSpec::new(format!("{}_accel", c.name), -bounds.acceleration, bounds.acceleration)));
+    }
+    for m in &model.muscles {
+        lay.e.push(prob.add_control(VarSpec::new(format!("{}_excitation", m.name), bounds.activation[0], bounds.activation[1])));
+    }
+    for m in &model.muscles {
+        lay.dft.push(m.compliant().then(|| {
+            prob.add_control(VarSpec::new(format!("{}_tendon_force_rate", m.name), -bounds.tendon_force_rate, bounds.tendon_force_rate))
+        }));
+    }
+    for c in &model.constraints {
+        lay.lambda.push(
+            (0..c.len())
+                .map(|d| prob.add_control(VarSpec::new(format!("{}_lambda{d}", c.name), -bounds.multiplier, bounds.multiplier)))
+                .collect(),
+        );
+    }
+    let st = |v: &[usize]| v.iter().map(|&i| VarRef::State(i)).collect::<Vec<_>>();
+    let ct = |v: &[usize]| v.iter().map(|&i| VarRef::Control(i)).collect::<Vec<_>>();
+
+    // Kinematic rates: dq/dt = qdot, dqdot/dt = qddot; tendon: d f_t/dt = df_t.
+    prob.dynamics.push(Dynamics { term: Term::new("dq/dt", Arc::new(Identity(nq)), st(&lay.qd)), states: lay.q.clone() });
+    prob.dynamics.push(Dynamics { term: Term::new("dqdot/dt", Arc::new(Identity(nq)), ct(&lay.qdd)), states: lay.qd.clone() });
+    for (i, m) in model.muscles.iter().enumerate() {
+        let block = Arc::new(ActivationBlock { model: model.clone(), muscle: i });
+        prob.dynamics.push(Dynamics {
+            term: Term::new(format!("activation {}", m.name), block, vec![VarRef::Control(lay.e[i]), VarRef::State(lay.a[i])]),
+            states: vec![lay.a[i]],
+        });
+        if let (Some(f), Some(df)) = (lay.ft[i], lay.dft[i]) {
+            prob.dynamics.push(Dynamics {
+                term: Term::new(format!("tendon {}", m.name), Arc::new(Identity(1)), vec![VarRef::Control(df)]),
+                states: vec![f],
+            });
+        }
+    }
+
+    // Equations of motion, one row per coordinate.
+    let mut parts = vec![];
+    let pick = |coords: &[usize], v: &[usize]| coords.iter().map(|&c| v[c]).collect::<Vec<usize>>();
+    for group in subtree_groups(mb) {
+        let block = Arc::new(InverseDynamicsBlock { model: model.clone(), coords: group.clone() });
+        let mut inputs = st(&pick(&group, &lay.q));
+        inputs.extend(st(&pick(&group, &lay.qd)));
+        inputs.extend(ct(&pick(&group, &lay.qdd)));
+        parts.push(PathPart { term: Term::new("inverse dynamics", block, inputs), rows: group.clone(), coef: 1.0 });
+    }
+    for (i, m) in model.muscles.iter().enumerate() {
+        let coords = m.path.coordinates_spanned(mb);
+        if coords.is_empty() {
+            continue;
+        }
+        let mut inputs = st(&pick(&coords, &lay.q));
+        let tendon = if let Some(f) = lay.ft[i] {
+            inputs.push(VarRef::State(f));
+            TendonState::Compliant
+        } else {
+            inputs.extend(st(&pick(&coords, &lay.qd)));
+            inputs.push(VarRef::State(lay.a[i]));
+            TendonState::Rigid
+        };
+        let block = Arc::new(MuscleMomentBlock { model: model.clone(), muscle: i, coords: coords.clone(), tendon });
+        parts.push(PathPart { term: Term::new(format!("muscle {}", m.name), block, inputs), rows: coords.clone(), coef: 1.0 });
+        if let (Some(f), Some(df)) = (lay.ft[i], lay.dft[i]) {
+            let mut inputs = st(&pick(&coords, &lay.q));
+            inputs.extend(st(&pick(&coords, &lay.qd)));
+            inputs.extend([VarRef::State(lay.a[i]), VarRef::State(f), VarRef::Control(df)]);
+            let block = Arc::new(MuscleEquilibriumBlock { model: model.clone(), muscle: i, coords });
+            prob.path.push(PathConstraint::single(
+                Term::new(format!("equilibrium {}", m.name), block, inputs),
+                vec![0.0],
+                vec![0.0],
+                Points::All,
+            ));
+        }
+    }
+    for (k, c) in model.constraints.iter().enumerate() {
+        let coords = constraint_coordinates(mb, k, &model);
+        let mut inputs = st(&pick(&coords, &lay.q));
+        inputs.extend(ct(&lay.lambda[k]));
+        let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), constraint: k, coords: coords.clone() });
+        parts.push(PathPart { term: Term::new(format!("constraint force {}", c.name), block, inputs), rows: coords, coef: -1.0 });
+    }
+    prob.path.push(PathConstraint {
+        name: "equations of motion".into(),
+        parts,
+        lower: vec![0.0; nq],
+        upper: vec![0.0; nq],
+        points: Points::All,
+        scale: 1.0,
+    });
+
+    // Constraints with the defect projection.
+    for (k, c) in model.constraints.iter().enumerate() {
+        let coords = constraint_coordinates(mb, k, &model);
+        let nd = c.len();
+        for level in 0..3 {
+            let mut inputs = st(&pick(&coords, &lay.q));
+            if level >= 1 {
+                inputs.extend(st(&pick(&coords, &lay.qd)));
+            }
+            if level >= 2 {
+                inputs.extend(ct(&pick(&coords, &lay.qdd)));
+            }
+            let block = Arc::new(ConstraintBlock { model: model.clone(), constraint: k, coords: coords.clone(), level });
+            let points = match (level, bounds.periodic) {
+                (2, _) => Points::All,
+                (_, true) => Points::MeshExceptLast,
+                _ => Points::Mesh,
+            };
+            prob.path.push(PathConstraint::single(
+                Term::new(format!("{} {}", c.name, ["position", "velocity", "acceleration"][level]), block, inputs),
+                vec![0.0; nd],
+                vec![0.0; nd],
+                points,
+            ));
+        }
+        for (which, states) in [("mu", &lay.q), ("nu", &lay.qd)] {
+            let slacks: Vec<usize> = (0..nd)
+                .map(|d| prob.add_slack(VarSpec::new(format!("{}_{which}{d}", c.name), -bounds.slack, bounds.slack)))
+                .collect();
+            let mut inputs = st(&pick(&coords, &lay.q));
+            inputs.extend(slacks.iter().map(|&s| VarRef::Slack(s)));
+            let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), constraint: k, coords: coords.clone() });
+            prob.corrections.push(DefectCorrection {
+                term: Term::new(format!("{} projection {which}", c.name), block, inputs),
+                states: pick(&coords, states),
+            });
+        }
+    }
+    Ok((prob, lay))
+}
+
+/// The coordinates that move either body of constraint `k`.
+pub fn constraint_coordinates(mb: &Multibody, k: usize, model: &Model) -> Vec<usize> {
+    let c = &model.constraints[k];
+    let mut v = mb.coordinates_moving(c.body_a);
+    v.extend(mb.coordinates_moving(c.body_b));
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// Coordinates grouped by the subtree of ground they move: the inverse dynamics of one group does
+/// not depend on the others, so each group is its own block.
+pub fn subtree_groups(mb: &Multibody) -> Vec<Vec<usize>> {
+    let mut groups: Vec<(usize, Vec<usize>)> = vec![];
+    for (c, coord) in mb.coordinates.iter().enumerate() {
+        let body = mb.joints[coord.joint].child;
+        // Topmost ancestor whose joint has coordinates.
+        let top = mb
+            .ancestors(body)
+            .into_iter()
+            .rev()
+            .find(|&b| mb.joints[mb.body_joint[b].unwrap()].axes.iter().any(|a| a.coordinate.is_some()))
+            .unwrap_or(body);
+        match groups.iter_mut().find(|(t, _)| *t == top) {
+            Some((_, g)) => g.push(c),
+            None => groups.push((top, vec![c])),
+        }
+    }
+    groups.into_iter().map(|(_, g)| g).collect()
+}
