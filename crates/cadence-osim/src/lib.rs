@@ -5,9 +5,11 @@
 //! element; none panics on bad input.
 
 pub mod error;
+pub mod osim;
 pub mod storage;
 pub mod trc;
 
 pub use error::{Error, Result};
+pub use osim::{parse_osim, read_osim, OsimModel, ReadOptions, Report};
 pub use storage::{read_storage, write_storage, Table};
 pub use trc::{read_trc, MarkerTable};

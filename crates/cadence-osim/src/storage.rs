@@ -116,7 +116,9 @@ pub fn read_storage(path: impl AsRef<Path>) -> Result<Table> {
 pub fn parse_storage(text: &str, path: &Path) -> Result<Table> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches(['\r', '\t', ' '])));
     let mut table = Table::new("", vec![]);
-    let (mut n_rows, mut n_columns): (Option<(usize, usize)>, Option<(usize, usize)>) = (None, None);
+    // (count, header line) of nRows and nColumns.
+    let mut n_rows: Option<(usize, usize)> = None;
+    let mut n_columns: Option<(usize, usize)> = None;
     let mut found_end = false;
     let mut first = true;
     for (ln, line) in lines.by_ref() {

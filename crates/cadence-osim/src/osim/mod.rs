@@ -1,0 +1,293 @@
+//! Reading `.osim` models (OpenSim 3.x, `Version="30000"`, and 4.x) into a [`Multibody`].
+//!
+//! One module per part of the file, so that parts can be added one at a time:
+//! [`bodies`], [`joints`] (with [`frames`] for 4.x socket paths and [`functions`] for transform
+//! axis functions). Forces (muscles, springs, prescribed forces, contact) and constraints are the
+//! next modules (`forces.rs`, `constraints.rs`); until they exist every element of those sets is
+//! listed in [`Report::ignored`], so nothing is dropped silently.
+
+pub mod bodies;
+pub mod frames;
+pub mod functions;
+pub mod joints;
+pub mod report;
+mod xml;
+
+pub use joints::MotionType;
+pub use report::{Note, Report};
+
+use crate::error::Error;
+use bodies::BodySpec;
+use cadence_model::multibody::{Joint, JointAxis, Multibody, GROUND};
+use frames::BodyRef;
+use joints::JointSpec;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use xml::{set_objects, Xml, N};
+
+/// The two layouts of an `.osim` file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dialect {
+    /// OpenSim 3.x: each `<Body>` holds its `<Joint>`, with `parent_body` and location/orientation
+    /// pairs; coordinates in a `<CoordinateSet>`.
+    V3,
+    /// OpenSim 4.x: a `<JointSet>` whose joints connect frames through socket paths.
+    V4,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct ReadOptions {
+    /// Turn the first entry of [`Report::unsupported`] into an error.
+    pub strict: bool,
+    /// OpenSim 4.x, when it loads a 3.x file, rounds every joint's `location_in_parent`,
+    /// `orientation_in_parent`, `location` and `orientation`, and every body's `inertia_xx` ..
+    /// `inertia_yz`, to 6 significant digits (measured with 4.6: 0.071295528 becomes 0.0712955,
+    /// 1.57079633 becomes 1.5708; masses, centres of mass, axes and functions keep full
+    /// precision). Off by default, so the file's values are used as OpenSim 3.x used them; on,
+    /// the model reproduces OpenSim 4.x. No effect on 4.x files.
+    pub round_like_opensim4_upgrade: bool,
+}
+
+/// What a model coordinate is in OpenSim terms, parallel to `Multibody::coordinates`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoordinateInfo {
+    pub name: String,
+    pub motion_type: MotionType,
+    pub joint: String,
+    /// Line of its `<Coordinate>` element (`None` if OpenSim would create it).
+    pub line: Option<usize>,
+}
+
+/// A joint as written in the file, parallel to `Multibody::joints`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointInfo {
+    pub name: String,
+    /// OpenSim's type (`CustomJoint`, `GimbalJoint`, ...), finer than `JointKind`.
+    pub opensim_type: String,
+    pub line: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct OsimModel {
+    pub name: String,
+    pub file: PathBuf,
+    /// The `Version` attribute of `<OpenSimDocument>` (30000, 40000, ...).
+    pub version: u32,
+    pub dialect: Dialect,
+    pub multibody: Multibody,
+    /// Coordinate names in model order (the order of `multibody.coordinates`: joints in tree
+    /// order, each joint's coordinates as listed). OpenSim's own state order may differ: set and
+    /// compare states by name.
+    pub coordinate_names: Vec<String>,
+    pub coordinates: Vec<CoordinateInfo>,
+    pub joints: Vec<JointInfo>,
+    // Muscles, paths, springs, prescribed forces, contact and constraints get their fields here
+    // when forces.rs / constraints.rs are written.
+    pub report: Report,
+}
+
+pub fn read_osim(path: impl AsRef<Path>, options: &ReadOptions) -> Result<OsimModel, Error> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    parse_osim(&text, path, options)
+}
+
+/// Read model text; `path` names the file in errors and in [`OsimModel::file`].
+pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<OsimModel, Error> {
+    let x = Xml::new(path, text);
+    let opts = roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() };
+    let doc = roxmltree::Document::parse_with_options(text, opts)
+        .map_err(|e| Error::new(path, Some(e.pos().row as usize), None, format!("not well-formed XML: {e}")))?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "OpenSimDocument" {
+        return Err(x.err(root, "expected <OpenSimDocument> as the root element"));
+    }
+    let version_text = root.attribute("Version").ok_or_else(|| x.err(root, "missing Version attribute"))?;
+    let version: u32 = version_text
+        .trim()
+        .parse()
+        .map_err(|_| x.err(root, format!("Version must be an integer such as 30000 or 40000, found '{version_text}'")))?;
+    let dialect = match version {
+        v if v >= 40000 => Dialect::V4,
+        v if v >= 30000 => Dialect::V3,
+        v => return Err(x.err(root, format!("Version {v}: files older than OpenSim 3.0 (30000) are not supported"))),
+    };
+    let model = x.required(root, "Model")?;
+    let mut report = Report::default();
+    let gravity = x.fixed(model, "gravity", Some([0.0, -9.80665, 0.0]))?;
+    let bodies = bodies::read_bodies(&x, model, dialect, options, &mut report)?;
+    let joints = joints::read_joints(&x, model, dialect, options, &mut report)?;
+    let tree = assemble(&x, gravity, bodies, joints, &mut report)?;
+    note_model_elements(&x, model, &mut report);
+    if options.strict {
+        if let Some(n) = report.unsupported.first() {
+            return Err(Error::new(
+                path,
+                Some(n.line),
+                Some(format!("<{} name=\"{}\">", n.element, n.name)),
+                format!("unsupported (strict mode): {}", n.note),
+            ));
+        }
+    }
+    Ok(OsimModel {
+        name: model.attribute("name").unwrap_or("").to_string(),
+        file: path.to_path_buf(),
+        version,
+        dialect,
+        coordinate_names: tree.coordinates.iter().map(|c| c.name.clone()).collect(),
+        coordinates: tree.coordinates,
+        joints: tree.joints,
+        multibody: tree.multibody,
+        report,
+    })
+}
+
+/// What OpenSim 4's upgrade of a 3.x file does to some values: it prints them with C++'s default
+/// stream precision.
+fn six_significant_digits(v: f64) -> f64 {
+    format!("{v:.5e}").parse().unwrap_or(v)
+}
+
+struct Tree {
+    multibody: Multibody,
+    coordinates: Vec<CoordinateInfo>,
+    joints: Vec<JointInfo>,
+}
+
+/// Add the bodies parent-first, whatever order the file lists the joints in.
+fn assemble(x: &Xml, gravity: [f64; 3], bodies: Vec<BodySpec>, joints: Vec<JointSpec>, report: &mut Report) -> Result<Tree, Error> {
+    let by_name: HashMap<&str, usize> = bodies.iter().enumerate().map(|(i, b)| (b.body.name.as_str(), i)).collect();
+    let mut child_of: HashMap<&str, &JointSpec> = HashMap::new();
+    for j in &joints {
+        let check = |r: &BodyRef, which: &str| match r {
+            BodyRef::Named(n) if !by_name.contains_key(n.as_str()) => {
+                Err(x.err(j.node, format!("{which} body '{n}' is not in the BodySet")))
+            }
+            _ => Ok(()),
+        };
+        check(&j.parent.body, "parent")?;
+        check(&j.child.body, "child")?;
+        let BodyRef::Named(child) = &j.child.body else {
+            return Err(x.err(j.node, "the child frame is on ground; joints with ground as child are not supported"));
+        };
+        if j.parent.body == j.child.body {
+            return Err(x.err(j.node, format!("connects body '{child}' to itself")));
+        }
+        if let Some(prev) = child_of.insert(child, j) {
+            return Err(x.err(
+                j.node,
+                format!(
+                    "body '{child}' is already the child of joint '{}' (line {}); closed loops are not supported",
+                    prev.name,
+                    x.line(prev.node)
+                ),
+            ));
+        }
+    }
+    let mut mb = Multibody::new(gravity);
+    let mut index: HashMap<BodyRef, usize> = HashMap::from([(BodyRef::Ground, GROUND)]);
+    let mut coordinates = vec![];
+    let mut infos = vec![];
+    let mut pending: Vec<Option<JointSpec>> = joints.into_iter().map(Some).collect();
+    // Each step adds the first joint in file order whose parent is placed, so a file listed
+    // parent-first keeps its order.
+    while let Some(slot) = pending.iter_mut().find(|s| s.as_ref().is_some_and(|j| index.contains_key(&j.parent.body))) {
+        let j = slot.take().expect("found above");
+        let parent = index[&j.parent.body];
+        let BodyRef::Named(child_name) = &j.child.body else { unreachable!("checked in the first pass") };
+        let body = bodies[by_name[child_name.as_str()]].body.clone();
+        let first = mb.nq();
+        for c in &j.coords {
+            coordinates.push(CoordinateInfo {
+                name: c.coordinate.name.clone(),
+                motion_type: c.motion_type,
+                joint: j.name.clone(),
+                line: c.node.map(|n| x.line(n)),
+            });
+        }
+        infos.push(JointInfo { name: j.name.clone(), opensim_type: j.opensim_type.clone(), line: x.line(j.node) });
+        let joint = Joint {
+            name: j.name.clone(),
+            kind: j.kind,
+            parent,
+            child: 0,
+            parent_offset: j.parent.offset,
+            child_offset: j.child.offset,
+            axes: j
+                .axes
+                .into_iter()
+                .map(|a| JointAxis { motion: a.motion, axis: a.axis, coordinate: a.coordinate.map(|c| first + c), function: a.function })
+                .collect(),
+        };
+        let coords = j.coords.into_iter().map(|c| c.coordinate).collect();
+        let child = mb.add_body(body, joint, coords).map_err(|e| x.err(j.node, e.0))?;
+        index.insert(j.child.body.clone(), child);
+    }
+    if let Some(j) = pending.iter().flatten().next() {
+        return Err(x.err(
+            j.node,
+            format!("parent body '{}' is not connected to ground through the other joints", j.parent.body),
+        ));
+    }
+    for b in &bodies {
+        if !index.contains_key(&BodyRef::Named(b.body.name.clone())) {
+            report.unsupported.push(Note {
+                element: "Body".into(),
+                name: b.body.name.clone(),
+                line: x.line(b.node),
+                note: "no joint connects it to the model (OpenSim would add a free joint); left out".into(),
+            });
+        }
+    }
+    Ok(Tree { multibody: mb, coordinates, joints: infos })
+}
+
+/// Model properties that carry no dynamics, or that `bodies`/`joints` read.
+const READ_OR_DESCRIPTIVE: [&str; 11] = [
+    "Ground",
+    "gravity",
+    "BodySet",
+    "JointSet",
+    "credits",
+    "publications",
+    "length_units",
+    "force_units",
+    "assembly_accuracy",
+    "defaults",
+    "validationLog",
+];
+
+/// Sets whose elements later modules will read.
+const NOT_YET_READ: [&str; 8] =
+    ["ForceSet", "ConstraintSet", "ProbeSet", "ControllerSet", "ContactGeometrySet", "MarkerSet", "ComponentSet", "components"];
+
+fn note_model_elements(x: &Xml, model: N, report: &mut Report) {
+    for e in Xml::elements(model) {
+        let tag = e.tag_name().name();
+        if READ_OR_DESCRIPTIVE.contains(&tag) {
+            continue;
+        }
+        if NOT_YET_READ.contains(&tag) {
+            let items: Vec<N> = if tag == "components" { Xml::elements(e).collect() } else { set_objects(e).collect() };
+            for item in items {
+                // Offset frames are read where a joint refers to them.
+                if item.tag_name().name() == "PhysicalOffsetFrame" {
+                    continue;
+                }
+                report.ignored.push(Note {
+                    element: item.tag_name().name().to_string(),
+                    name: item.attribute("name").unwrap_or("").to_string(),
+                    line: x.line(item),
+                    note: format!("in {tag}, not read yet"),
+                });
+            }
+            continue;
+        }
+        report.unsupported.push(Note {
+            element: tag.to_string(),
+            name: e.attribute("name").unwrap_or("").to_string(),
+            line: x.line(e),
+            note: "unknown model element, not read".into(),
+        });
+    }
+}
