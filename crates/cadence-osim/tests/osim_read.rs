@@ -211,3 +211,37 @@ fn never_panics_on_damaged_files() {
         }
     }
 }
+
+#[test]
+fn coordinate_trajectories_by_name() {
+    let Some(d) = common::shared_data() else { return };
+    let opts = ReadOptions::default();
+    // Park's states list coordinates in CoordinateSet order, with `_u` speeds; picked by name.
+    let park = read_osim(d.join("park2020/Pedaling_Model.osim"), &opts).unwrap();
+    let states = cadence_osim::read_storage(d.join("park2020/N31_Equal_Optimal_States.sto")).unwrap();
+    let tr = park.coordinate_trajectories(&states).unwrap();
+    let crank = park.multibody.coordinate_index("crank_angle").unwrap();
+    assert_eq!(tr.q[crank][1], 0.20582611745727);
+    assert_eq!(tr.qd.as_ref().unwrap()[crank][0], states.column("crank_angle_u").unwrap()[0]);
+    // A motion file in degrees: rotations are converted, translations are not.
+    let gait = read_osim(d.join("opensim-models/gait10dof18musc.osim"), &opts).unwrap();
+    let ik = cadence_osim::read_storage(d.join("opensim-models/subject01_walk_IK.mot")).unwrap();
+    let tr = gait.coordinate_trajectories(&ik).unwrap();
+    let tilt = gait.multibody.coordinate_index("pelvis_tilt").unwrap();
+    let tx = gait.multibody.coordinate_index("pelvis_tx").unwrap();
+    assert!((tr.q[tilt][0] - 10.32995988f64.to_radians()).abs() < 1e-15);
+    assert_eq!(tr.q[tx][0], 0.61213494);
+    assert!(tr.qd.is_none());
+    // OpenSim 4.6 converts Rotational coordinates only, not Coupled ones (the patella here).
+    let leg = read_osim(d.join("opensim-models/leg6dof9musc.osim"), &opts).unwrap();
+    let mut t = cadence_osim::Table::new("deg", leg.coordinate_names.clone());
+    t.in_degrees = true;
+    t.push_row(0.0, &vec![57.29577951308232; leg.coordinate_names.len()]).unwrap();
+    let tr = leg.coordinate_trajectories(&t).unwrap();
+    let at = |n: &str| tr.q[leg.multibody.coordinate_index(n).unwrap()][0];
+    assert!((at("knee_angle_r") - 1.0).abs() < 1e-15);
+    assert_eq!((at("knee_angle_pat_r"), at("pelvis_tx")), (57.29577951308232, 57.29577951308232));
+    // A table missing a coordinate says which.
+    let e = park.coordinate_trajectories(&ik).unwrap_err();
+    assert!(e.contains("hip_flexion_r") || e.contains("crank_angle"), "{e}");
+}

@@ -291,3 +291,45 @@ fn note_model_elements(x: &Xml, model: N, report: &mut Report) {
         });
     }
 }
+
+/// Coordinate values (and speeds, if the table has them) taken from a table by name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoordinateTrajectories {
+    pub time: Vec<f64>,
+    /// `q[c][i]`: coordinate `c` (model order) at `time[i]`, radians or metres.
+    pub q: Vec<Vec<f64>>,
+    /// Same layout; `None` when the table has no speed columns.
+    pub qd: Option<Vec<Vec<f64>>>,
+}
+
+impl OsimModel {
+    /// Pick each coordinate's column out of a states or motion table by name, whatever the
+    /// column order. Values are `name` or `/jointset/<joint>/<name>/value`; speeds are
+    /// `name_u` (OpenSim 3), `name_speed` or `/jointset/<joint>/<name>/speed`. A table in degrees
+    /// has its Rotational coordinates converted to radians; Coupled ones are left as they are,
+    /// as OpenSim 4.6 does (`SimbodyEngine::convertDegreesToRadians`).
+    pub fn coordinate_trajectories(&self, table: &crate::storage::Table) -> Result<CoordinateTrajectories, String> {
+        let find = |names: &[String]| names.iter().find_map(|n| table.column(n));
+        let to_si = |c: &CoordinateInfo, col: &[f64]| -> Vec<f64> {
+            let degrees = table.in_degrees && c.motion_type == MotionType::Rotational;
+            col.iter().map(|v| if degrees { v.to_radians() } else { *v }).collect()
+        };
+        let mut q = vec![];
+        let mut qd = vec![];
+        for c in &self.coordinates {
+            let path = format!("/jointset/{}/{}", c.joint, c.name);
+            let value = find(&[c.name.clone(), format!("{path}/value")])
+                .ok_or_else(|| format!("table '{}' has no column for coordinate '{}' (tried '{}' and '{path}/value')", table.name, c.name, c.name))?;
+            q.push(to_si(c, value));
+            if let Some(speed) = find(&[format!("{}_u", c.name), format!("{}_speed", c.name), format!("{path}/speed")]) {
+                qd.push(to_si(c, speed));
+            }
+        }
+        let qd = match qd.len() {
+            0 => None,
+            n if n == q.len() => Some(qd),
+            n => return Err(format!("table '{}' has speed columns for {n} of the {} coordinates", table.name, q.len())),
+        };
+        Ok(CoordinateTrajectories { time: table.time.clone(), q, qd })
+    }
+}
