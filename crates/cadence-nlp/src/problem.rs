@@ -43,6 +43,13 @@ pub trait Nlp: Sync {
     /// [`Nlp::hessian_sparsity`].
     fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) -> EvalResult;
 
+    /// Optional multipliers for a warm start (used only with `SolverOptions::warm_start`):
+    /// fill `lambda` (one per constraint, sign as in `f + lambda^T g`) and the non-negative
+    /// bound multipliers, and return `true`. The default supplies none.
+    fn initial_multipliers(&self, _lambda: &mut [f64], _z_lower: &mut [f64], _z_upper: &mut [f64]) -> bool {
+        false
+    }
+
     /// Optional variable names for messages (index -> name).
     fn variable_name(&self, _index: usize) -> Option<String> {
         None
