@@ -2,4 +2,5 @@
 //! cycling task with its goals and initial guess.
 
 pub mod bike_rider;
+pub mod cycling;
 pub mod formulation;

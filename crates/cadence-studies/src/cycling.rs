@@ -1,0 +1,535 @@
+//! The cycling task on the built-in bicycle-rider: one or more periodic crank revolutions at a
+//! given cadence against a crank load, minimising muscle effort, optionally constraining the
+//! average crank power. Also the kinematic initial guess and the derived outputs (pedal forces,
+//! crank power, joint angles, muscle forces).
+
+use crate::bike_rider::{self, BikeRiderLayout, BikeRiderParams};
+use crate::formulation::{self, ImplicitOptions, VariableLayout};
+use cadence_model::ad::{self, VectorFn};
+use cadence_model::crank::CrankLoad;
+use cadence_model::model::Model;
+use cadence_model::spatial::Vec3;
+use cadence_model::Real;
+use cadence_ocp::blocks::PowerSum;
+use cadence_ocp::{
+    AverageConstraint, Cost, CostKind, Duration, Endpoint, EndpointConstraint, Problem, Term, Trajectory, VarRef,
+};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// Which variables the effort goal penalises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EffortOf {
+    Activation,
+    Excitation,
+}
+
+/// `weight * integral sum_m |x_m|^exponent dt` over the muscles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EffortGoal {
+    pub weight: f64,
+    pub exponent: f64,
+    pub of: EffortOf,
+}
+
+impl Default for EffortGoal {
+    fn default() -> Self {
+        EffortGoal { weight: 1.0, exponent: 3.0, of: EffortOf::Activation }
+    }
+}
+
+/// The crank load as a study file gives it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum LoadSpec {
+    /// Ergometer in constant-power mode: `T = P / omega`.
+    ConstantPower {
+        power_w: f64,
+        #[serde(default)]
+        inertia_kg_m2: f64,
+    },
+    /// Riding on a road (equivalent inertia of rider and bike, rolling resistance, drag, grade).
+    Road {
+        total_mass_kg: f64,
+        gear_ratio: f64,
+        #[serde(default = "default_wheel_radius")]
+        wheel_radius_m: f64,
+        #[serde(default = "default_crr")]
+        crr: f64,
+        #[serde(default = "default_cda")]
+        cda_m2: f64,
+        #[serde(default)]
+        grade: f64,
+    },
+    /// Torque table versus crank angle (degrees) or time (s).
+    Table {
+        variable: TableOf,
+        x: Vec<f64>,
+        torque_nm: Vec<f64>,
+        #[serde(default)]
+        inertia_kg_m2: f64,
+    },
+}
+
+fn default_wheel_radius() -> f64 {
+    0.335
+}
+fn default_crr() -> f64 {
+    0.004
+}
+fn default_cda() -> f64 {
+    0.32
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TableOf {
+    CrankAngleDeg,
+    TimeS,
+}
+
+impl LoadSpec {
+    pub fn build(&self) -> Result<CrankLoad, String> {
+        let load = match self {
+            LoadSpec::ConstantPower { power_w, inertia_kg_m2 } => {
+                CrankLoad::ConstantPower { power_w: *power_w, omega_min: 1.0, inertia_kg_m2: *inertia_kg_m2 }
+            }
+            LoadSpec::Road { total_mass_kg, gear_ratio, wheel_radius_m, crr, cda_m2, grade } => {
+                let mut r = cadence_model::crank::RoadLoad::new(*total_mass_kg, *gear_ratio, *wheel_radius_m, *crr, *cda_m2);
+                r.grade = *grade;
+                CrankLoad::RoadLoad(r)
+            }
+            LoadSpec::Table { variable, x, torque_nm, inertia_kg_m2 } => {
+                let mut l = match variable {
+                    TableOf::CrankAngleDeg => {
+                        let rad: Vec<f64> = x.iter().map(|d| d.to_radians()).collect();
+                        CrankLoad::tabulated_angle(&rad, torque_nm)?
+                    }
+                    TableOf::TimeS => CrankLoad::tabulated_time(x, torque_nm)?,
+                };
+                if let CrankLoad::Tabulated { inertia_kg_m2: i, .. } = &mut l {
+                    *i = *inertia_kg_m2;
+                }
+                l
+            }
+        };
+        load.validate().map_err(|e| format!("task.load: {e}"))?;
+        Ok(load)
+    }
+}
+
+/// The cycling task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CyclingTask {
+    pub cadence_rpm: f64,
+    pub revolutions: f64,
+    pub load: LoadSpec,
+    pub effort: EffortGoal,
+    /// When set, the average power delivered to the crank by the pedals is constrained to this
+    /// value (W), within `average_power_tolerance_w`.
+    pub average_power_w: Option<f64>,
+    pub average_power_tolerance_w: f64,
+    /// Make excitations periodic as well as the states.
+    pub periodic_controls: bool,
+}
+
+impl Default for CyclingTask {
+    fn default() -> Self {
+        CyclingTask {
+            cadence_rpm: 90.0,
+            revolutions: 1.0,
+            load: LoadSpec::ConstantPower { power_w: 150.0, inertia_kg_m2: 0.0 },
+            effort: EffortGoal::default(),
+            average_power_w: None,
+            average_power_tolerance_w: 0.0,
+            periodic_controls: true,
+        }
+    }
+}
+
+impl CyclingTask {
+    pub fn validate(&self) -> Result<(), String> {
+        let checks = [
+            ("task.cadence_rpm", self.cadence_rpm, 10.0, 250.0),
+            ("task.revolutions", self.revolutions, 0.25, 20.0),
+            ("task.effort.exponent", self.effort.exponent, 2.0, 10.0),
+            ("task.effort.weight", self.effort.weight, 0.0, 1e6),
+            ("task.average_power_tolerance_w", self.average_power_tolerance_w, 0.0, 1e4),
+        ];
+        for (key, v, lo, hi) in checks {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err(format!("{key} = {v} is out of range: expected a number in [{lo}, {hi}]"));
+            }
+        }
+        if let Some(p) = self.average_power_w {
+            if !(p.is_finite() && (0.0..=3000.0).contains(&p)) {
+                return Err(format!("task.average_power_w = {p} is out of range: expected a number in [0, 3000]"));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn duration(&self) -> f64 {
+        self.revolutions * 60.0 / self.cadence_rpm
+    }
+}
+
+/// Everything built for one cycling solve.
+pub struct CyclingProblem {
+    pub model: Arc<Model>,
+    pub layout: BikeRiderLayout,
+    pub vars: VariableLayout,
+    pub problem: Problem,
+    pub guess: Trajectory,
+    pub task: CyclingTask,
+}
+
+/// Power delivered to the crank by the pedal constraint forces: `omega * [J^T lambda]_crank`.
+/// Inputs: q of `coords` (legs and crank), crank speed, then every multiplier of the pedals.
+pub struct CrankPowerBlock {
+    pub model: Arc<Model>,
+    pub coords: Vec<usize>,
+    pub crank: usize,
+}
+
+impl VectorFn for CrankPowerBlock {
+    fn n_in(&self) -> usize {
+        self.coords.len() + 1 + self.model.constraints.iter().map(|c| c.len()).sum::<usize>()
+    }
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let mb = &self.model.multibody;
+        let nq = mb.nq();
+        let mut q = vec![T::zero(); nq];
+        for (j, &c) in self.coords.iter().enumerate() {
+            q[c] = x[j];
+        }
+        let omega = x[self.coords.len()];
+        let zero = vec![T::zero(); nq];
+        let kin = mb.kinematics(&q, &zero, &zero);
+        let mut k = self.coords.len() + 1;
+        let mut torque = T::zero();
+        for c in &self.model.constraints {
+            let ja = mb.point_jacobian(&kin, c.body_a, &Vec3::cst(c.point_a));
+            let jb = mb.point_jacobian(&kin, c.body_b, &Vec3::cst(c.point_b));
+            let col = ja[self.crank] - jb[self.crank];
+            for dir in &c.directions {
+                torque += Vec3::cst(*dir).dot(&col) * x[k];
+                k += 1;
+            }
+        }
+        out[0] = torque * omega;
+    }
+}
+
+/// Build the cycling problem on the built-in model.
+pub fn build(params: &BikeRiderParams, task: &CyclingTask) -> Result<CyclingProblem, String> {
+    task.validate()?;
+    let load = task.load.build()?;
+    let (model, layout) = bike_rider::build(params, load)?;
+    if layout.pedal_spring_stiffness.is_some() {
+        return Err("model.pedal = \"spring\" is not available with the implicit formulation yet; use \"constraint\"".into());
+    }
+    let model = Arc::new(model);
+    let t_end = task.duration();
+    let opts = ImplicitOptions { periodic: true, ..Default::default() };
+    let (mut problem, vars) = formulation::implicit_problem(model.clone(), Duration::Fixed(t_end), &opts)?;
+    let crank = layout.crank_coordinate;
+    let sweep = 2.0 * PI * task.revolutions;
+    // Crank starts at top dead centre and turns forward at all times.
+    problem.states[vars.q[crank]].initial = Some([0.0, 0.0]);
+    let omega_mean = sweep / t_end;
+    problem.states[vars.qd[crank]].lower = 0.2 * omega_mean;
+    problem.states[vars.qd[crank]].upper = 3.0 * omega_mean;
+
+    // Effort.
+    let source = match task.effort.of {
+        EffortOf::Activation => vars.a.iter().map(|&i| VarRef::State(i)).collect::<Vec<_>>(),
+        EffortOf::Excitation => vars.e.iter().map(|&i| VarRef::Control(i)).collect(),
+    };
+    let block = Arc::new(PowerSum { n: 1, exponent: task.effort.exponent });
+    for (m, var) in model.muscles.iter().zip(source) {
+        problem.costs.push(Cost {
+            term: Term::new(format!("effort {}", m.name), block.clone(), vec![var]),
+            weight: task.effort.weight,
+            kind: CostKind::Integral,
+        });
+    }
+
+    // Periodicity: every state returns to its start, the crank one revolution further.
+    let mut periodic: Vec<(VarRef, f64)> = vec![];
+    for (i, s) in problem.states.iter().enumerate() {
+        let offset = if i == vars.q[crank] { sweep } else { 0.0 };
+        let _ = s;
+        periodic.push((VarRef::State(i), offset));
+    }
+    if task.periodic_controls {
+        periodic.extend(vars.e.iter().map(|&c| (VarRef::Control(c), 0.0)));
+    }
+    for (var, offset) in periodic {
+        let name = match var {
+            VarRef::State(i) => problem.states[i].name.clone(),
+            VarRef::Control(i) => problem.controls[i].name.clone(),
+            _ => unreachable!(),
+        };
+        problem.endpoints.push(EndpointConstraint {
+            name: format!("periodic {name}"),
+            terms: vec![(Endpoint::Last, var, 1.0), (Endpoint::First, var, -1.0)],
+            lower: offset,
+            upper: offset,
+        });
+    }
+
+    if let Some(p) = task.average_power_w {
+        let mut coords: Vec<usize> = (0..model.multibody.nq()).collect();
+        coords.sort_unstable();
+        let mut inputs: Vec<VarRef> = coords.iter().map(|&c| VarRef::State(vars.q[c])).collect();
+        inputs.push(VarRef::State(vars.qd[crank]));
+        inputs.extend(vars.lambda.iter().flatten().map(|&l| VarRef::Control(l)));
+        let block = Arc::new(CrankPowerBlock { model: model.clone(), coords, crank });
+        problem.averages.push(AverageConstraint {
+            term: Term::new("crank power", block, inputs),
+            lower: p - task.average_power_tolerance_w,
+            upper: p + task.average_power_tolerance_w,
+        });
+    }
+
+    let guess = initial_guess(&model, &layout, &vars, &problem, task)?;
+    Ok(CyclingProblem { model, layout, vars, problem, guess, task: task.clone() })
+}
+
+/// Leg pose residual for the initial guess: cleat on the spindle, foot at a given angle.
+struct LegPose<'a> {
+    model: &'a Model,
+    layout: &'a BikeRiderLayout,
+    side: usize,
+    crank_angle: f64,
+    foot_angle: f64,
+}
+
+impl VectorFn for LegPose<'_> {
+    fn n_in(&self) -> usize {
+        3
+    }
+    fn n_out(&self) -> usize {
+        3
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let mb = &self.model.multibody;
+        let mut q = vec![T::zero(); mb.nq()];
+        q[self.layout.crank_coordinate] = T::cst(self.crank_angle);
+        for (j, &c) in self.layout.leg_coordinates[self.side].iter().enumerate() {
+            q[c] = x[j];
+        }
+        let zero = vec![T::zero(); mb.nq()];
+        let k = mb.kinematics(&q, &zero, &zero);
+        let cleat = mb.point_position(&k, self.layout.calcn[self.side], &Vec3::cst(self.layout.cleat_in_calcn));
+        let spindle = mb.point_position(&k, self.layout.crank_body, &Vec3::cst(self.layout.spindle_in_crank[self.side]));
+        let rot = k.pose[self.layout.calcn[self.side]].rot;
+        out[0] = cleat.x() - spindle.x();
+        out[1] = cleat.y() - spindle.y();
+        out[2] = rot.0[1][0].atan2(rot.0[0][0]) - self.foot_angle;
+    }
+}
+
+/// Solve the leg pose by Newton's method from `start`.
+fn solve_leg(pose: &LegPose, start: [f64; 3]) -> Result<[f64; 3], String> {
+    let mut x = start;
+    for _ in 0..50 {
+        let mut r = [0.0; 3];
+        ad::values(pose, &x, &[], &mut r);
+        if r.iter().map(|v| v.abs()).fold(0.0, f64::max) < 1e-12 {
+            return Ok(x);
+        }
+        let mut j = vec![0.0; 9];
+        ad::jacobian(pose, &x, &[], &mut j);
+        let mut a: Vec<Vec<f64>> = (0..3).map(|i| j[i * 3..i * 3 + 3].to_vec()).collect();
+        let mut b = r.to_vec();
+        cadence_model::multibody::solve_dense(&mut a, &mut b);
+        // Damped step: joint angles change by at most 0.3 rad per iteration.
+        let step = b.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let s = if step > 0.3 { 0.3 / step } else { 1.0 };
+        for i in 0..3 {
+            x[i] -= s * b[i];
+        }
+    }
+    Err(format!(
+        "the rider cannot reach the pedal at crank angle {:.1} deg: check saddle height, setback and crank length",
+        pose.crank_angle.to_degrees()
+    ))
+}
+
+/// A kinematically consistent first guess: the crank turns at constant speed, each foot stays on
+/// its pedal with a pedal angle that varies smoothly around the revolution, speeds and
+/// accelerations by differentiating the periodic joint angles. Activations start low.
+pub fn initial_guess(model: &Model, layout: &BikeRiderLayout, vars: &VariableLayout, problem: &Problem, task: &CyclingTask) -> Result<Trajectory, String> {
+    let n = 101;
+    let t_end = task.duration();
+    let sweep = 2.0 * PI * task.revolutions;
+    let omega = sweep / t_end;
+    let nq = model.multibody.nq();
+    let mut q = vec![vec![0.0; nq]; n];
+    for side in 0..2 {
+        let mut start = [0.9, -1.2, 0.0];
+        for (i, qi) in q.iter_mut().enumerate() {
+            let theta = sweep * i as f64 / (n - 1) as f64;
+            // Pedal angle guess: heel down at the top, toes down at the bottom (typical recreational pattern).
+            let phase = theta + if side == 1 { PI } else { 0.0 };
+            let foot_angle = (-10.0 - 10.0 * phase.cos()).to_radians();
+            let pose = LegPose { model, layout, side, crank_angle: theta, foot_angle };
+            let x = solve_leg(&pose, start)?;
+            for (j, &c) in layout.leg_coordinates[side].iter().enumerate() {
+                qi[c] = x[j];
+            }
+            qi[layout.crank_coordinate] = theta;
+            start = x;
+        }
+    }
+    // Periodic central differences (the crank's offset of one revolution removed).
+    let dt = t_end / (n - 1) as f64;
+    let wrap = |i: isize| -> usize { ((i + (n as isize - 1)) % (n as isize - 1)) as usize };
+    let diff = |v: &Vec<Vec<f64>>, offset: &[f64]| -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| {
+                let (a, b) = (wrap(i as isize - 1), wrap(i as isize + 1));
+                (0..nq)
+                    .map(|c| {
+                        let mut d = v[b][c] - v[a][c];
+                        // Crossing the wrap: add the per-revolution offset back.
+                        if b < a {
+                            d += offset[c];
+                        }
+                        d / (2.0 * dt)
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let mut offset = vec![0.0; nq];
+    offset[layout.crank_coordinate] = sweep;
+    let qd = diff(&q, &offset);
+    let qdd = diff(&qd, &vec![0.0; nq]);
+    let ns = problem.states.len();
+    let nc = problem.controls.len();
+    let mut states = vec![vec![0.0; ns]; n];
+    let mut controls = vec![vec![0.0; nc]; n];
+    for i in 0..n {
+        for c in 0..nq {
+            states[i][vars.q[c]] = q[i][c];
+            states[i][vars.qd[c]] = qd[i][c];
+            controls[i][vars.qdd[c]] = qdd[i][c];
+        }
+        states[i][vars.qd[layout.crank_coordinate]] = omega;
+        for m in 0..model.muscles.len() {
+            states[i][vars.a[m]] = 0.05;
+            controls[i][vars.e[m]] = 0.05;
+            if let Some(f) = vars.ft[m] {
+                states[i][f] = 0.05;
+            }
+        }
+    }
+    Ok(Trajectory {
+        time: (0..n).map(|i| i as f64 * dt).collect(),
+        states,
+        controls,
+        parameters: vec![],
+        state_names: problem.states.iter().map(|s| s.name.clone()).collect(),
+        control_names: problem.controls.iter().map(|s| s.name.clone()).collect(),
+        parameter_names: vec![],
+    })
+}
+
+/// Per-point derived quantities for `outputs.csv`.
+#[derive(Clone, Debug, Default)]
+pub struct CyclingOutputs {
+    pub labels: Vec<String>,
+    /// One row per time point, first column time.
+    pub rows: Vec<Vec<f64>>,
+    pub average_power_w: f64,
+    pub average_cadence_rpm: f64,
+}
+
+impl CyclingProblem {
+    /// Crank angle, cadence, crank power, pedal forces, pedal angles, joint angles, muscle forces.
+    pub fn outputs(&self, traj: &Trajectory) -> CyclingOutputs {
+        let mb = &self.model.multibody;
+        let nq = mb.nq();
+        let crank = self.layout.crank_coordinate;
+        let mut labels: Vec<String> = ["time", "crank_angle_deg", "cadence_rpm", "crank_power_w"].iter().map(|s| s.to_string()).collect();
+        for s in ["r", "l"] {
+            labels.push(format!("pedal_force_x_{s}_N"));
+            labels.push(format!("pedal_force_y_{s}_N"));
+            labels.push(format!("pedal_angle_{s}_deg"));
+        }
+        for c in mb.coordinates.iter().skip(1) {
+            labels.push(format!("{}_deg", c.name));
+        }
+        for m in &self.model.muscles {
+            labels.push(format!("{}_force_N", m.name));
+        }
+        let power_block = CrankPowerBlock { model: self.model.clone(), coords: (0..nq).collect(), crank };
+        let mut rows = vec![];
+        let mut power = vec![];
+        for (i, &t) in traj.time.iter().enumerate() {
+            let s = &traj.states[i];
+            let u = &traj.controls[i];
+            let q: Vec<f64> = self.vars.q.iter().map(|&k| s[k]).collect();
+            let qd: Vec<f64> = self.vars.qd.iter().map(|&k| s[k]).collect();
+            let lam: Vec<f64> = self.vars.lambda.iter().flatten().map(|&k| u[k]).collect();
+            let mut x: Vec<f64> = q.clone();
+            x.push(qd[crank]);
+            x.extend(&lam);
+            let mut p = [0.0];
+            ad::values(&power_block, &x, &[], &mut p);
+            power.push(p[0]);
+            let zero = vec![0.0; nq];
+            let kin = mb.kinematics(&q, &qd, &zero);
+            let mut row = vec![t, q[crank].to_degrees(), qd[crank] * 60.0 / (2.0 * PI), p[0]];
+            for side in 0..2 {
+                // Force of the foot on the pedal: opposite to the multiplier force on the foot.
+                let l = &self.vars.lambda.get(side).map(|v| v.iter().map(|&k| u[k]).collect::<Vec<f64>>()).unwrap_or_default();
+                row.push(-l.first().copied().unwrap_or(0.0));
+                row.push(-l.get(1).copied().unwrap_or(0.0));
+                let rot = kin.pose[self.layout.calcn[side]].rot;
+                row.push(rot.0[1][0].atan2(rot.0[0][0]).to_degrees());
+            }
+            for c in 1..nq {
+                row.push(q[c].to_degrees());
+            }
+            for (m, muscle) in self.model.muscles.iter().enumerate() {
+                let l = muscle.path.length(mb, &kin, &q);
+                let v = muscle.path.lengthening_speed(mb, &kin, &q, &qd);
+                let a = s[self.vars.a[m]];
+                let f = match self.vars.ft[m] {
+                    Some(k) => s[k] * muscle.max_isometric_force(),
+                    None => muscle.rigid(a, l, v).tendon_force,
+                };
+                row.push(f);
+            }
+            rows.push(row);
+        }
+        let average_power_w = trapezoid_mean(&traj.time, &power);
+        let t_end = traj.time.last().copied().unwrap_or(0.0) - traj.time.first().copied().unwrap_or(0.0);
+        let sweep = traj.states.last().map_or(0.0, |s| s[self.vars.q[crank]]) - traj.states.first().map_or(0.0, |s| s[self.vars.q[crank]]);
+        let average_cadence_rpm = if t_end > 0.0 { sweep / t_end * 60.0 / (2.0 * PI) } else { 0.0 };
+        CyclingOutputs { labels, rows, average_power_w, average_cadence_rpm }
+    }
+}
+
+/// Time average by the trapezoidal rule.
+pub fn trapezoid_mean(t: &[f64], v: &[f64]) -> f64 {
+    if t.len() < 2 {
+        return v.first().copied().unwrap_or(0.0);
+    }
+    let mut s = 0.0;
+    for i in 1..t.len() {
+        s += 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
+    }
+    s / (t[t.len() - 1] - t[0])
+}
