@@ -5,6 +5,7 @@ pub mod activation;
 pub mod ad;
 pub mod crank;
 pub mod function;
+pub mod integrate;
 pub mod model;
 pub mod multibody;
 pub mod muscle;

@@ -115,6 +115,8 @@ pub struct Kinematics<T> {
     axis_origin: Vec<Vec3<T>>,
     /// Per joint axis: d theta / d q of its coordinate.
     axis_slope: Vec<T>,
+    /// Bodies whose kinematics were computed (the others are left at zero).
+    pub active: Vec<bool>,
 }
 
 /// Error building a multibody tree.
@@ -261,6 +263,33 @@ impl Multibody {
 
     /// Kinematics of all bodies. `qdd` may be all zeros to get velocity-product accelerations.
     pub fn kinematics<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T]) -> Kinematics<T> {
+        self.kinematics_masked(q, qd, qdd, None)
+    }
+
+    /// Bodies in `bodies` and all their ancestors: the mask to compute only what they need.
+    pub fn body_mask(&self, bodies: &[usize]) -> Vec<bool> {
+        let mut m = vec![false; self.bodies.len()];
+        m[GROUND] = true;
+        for &b in bodies {
+            for a in self.ancestors(b) {
+                m[a] = true;
+            }
+        }
+        m
+    }
+
+    /// Bodies moved by any of `coords`, with their ancestors.
+    pub fn coordinate_mask(&self, coords: &[usize]) -> Vec<bool> {
+        let moved: Vec<usize> = (1..self.bodies.len())
+            .filter(|&b| self.coordinates_moving(b).iter().any(|c| coords.contains(c)))
+            .collect();
+        self.body_mask(&moved)
+    }
+
+    /// Kinematics of the bodies where `mask` is true (every body when `None`); the others stay
+    /// at zero and are skipped by [`Multibody::inverse_dynamics_with`]. Blocks that only read a
+    /// few bodies use this to avoid computing the whole tree.
+    pub fn kinematics_masked<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], mask: Option<&[bool]>) -> Kinematics<T> {
         let nb = self.bodies.len();
         let naxes = *self.axis_start.last().unwrap();
         let mut k = Kinematics {
@@ -269,11 +298,15 @@ impl Multibody {
             vel: vec![Vec3::zero(); nb],
             alpha: vec![Vec3::zero(); nb],
             acc: vec![Vec3::zero(); nb],
-            axis_dir: Vec::with_capacity(naxes),
-            axis_origin: Vec::with_capacity(naxes),
-            axis_slope: Vec::with_capacity(naxes),
+            axis_dir: vec![Vec3::zero(); naxes],
+            axis_origin: vec![Vec3::zero(); naxes],
+            axis_slope: vec![T::zero(); naxes],
+            active: mask.map_or_else(|| vec![true; nb], |m| m.to_vec()),
         };
-        for joint in &self.joints {
+        for (j, joint) in self.joints.iter().enumerate() {
+            if !k.active[joint.child] {
+                continue;
+            }
             let p = joint.parent;
             // Joint frame on the parent.
             let mut frame = k.pose[p].compose(&Transform::lift(&joint.parent_offset));
@@ -281,7 +314,7 @@ impl Multibody {
             let r0 = frame.pos - k.pose[p].pos;
             let mut v = k.vel[p] + w.cross(&r0);
             let mut a = k.acc[p] + al.cross(&r0) + w.cross(&w.cross(&r0));
-            for ax in &joint.axes {
+            for (i, ax) in joint.axes.iter().enumerate() {
                 let (th, th_d, th_dd, slope) = match ax.coordinate {
                     Some(c) => {
                         let (f0, f1, f2) = ax.function.eval(q[c]);
@@ -290,9 +323,10 @@ impl Multibody {
                     None => (ax.function.value(T::zero()), T::zero(), T::zero(), T::zero()),
                 };
                 let u = frame.rot.mul_vec(&Vec3::cst(ax.axis));
-                k.axis_dir.push(u);
-                k.axis_origin.push(frame.pos);
-                k.axis_slope.push(slope);
+                let a_idx = self.axis_start[j] + i;
+                k.axis_dir[a_idx] = u;
+                k.axis_origin[a_idx] = frame.pos;
+                k.axis_slope[a_idx] = slope;
                 match ax.motion {
                     Motion::Rotation => {
                         frame.rot = frame.rot.mul_mat(&Mat3::rotation(ax.axis, th));
@@ -382,7 +416,7 @@ impl Multibody {
         let mut moment = vec![Vec3::<T>::zero(); nb];
         for b in 1..nb {
             let body = &self.bodies[b];
-            if body.mass == 0.0 && body.inertia.iter().all(|v| *v == 0.0) {
+            if !k.active[b] || body.mass == 0.0 && body.inertia.iter().all(|v| *v == 0.0) {
                 continue;
             }
             let rot = k.pose[b].rot;
@@ -398,7 +432,7 @@ impl Multibody {
             moment[b] = n_com + r.cross(&f);
         }
         for l in loads {
-            if l.body == GROUND {
+            if l.body == GROUND || !k.active[l.body] {
                 continue;
             }
             let r = l.point - k.pose[l.body].pos;
@@ -408,6 +442,9 @@ impl Multibody {
         let mut tau = vec![T::zero(); self.nq()];
         for (j, joint) in self.joints.iter().enumerate().rev() {
             let c = joint.child;
+            if !k.active[c] {
+                continue;
+            }
             let (f, n) = (force[c], moment[c]);
             let oc = k.pose[c].pos;
             for (i, ax) in joint.axes.iter().enumerate() {

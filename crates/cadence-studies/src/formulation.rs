@@ -34,6 +34,8 @@ fn scatter<T: Real>(n: usize, idx: &[usize], vals: &[T]) -> Vec<T> {
 /// Inputs: q, qdot, qddot of `coords`; outputs: one residual per coordinate. Params: `[t]`.
 pub struct InverseDynamicsBlock {
     pub model: Arc<Model>,
+    /// Bodies this block needs (see `Multibody::kinematics_masked`).
+    pub mask: Vec<bool>,
     pub coords: Vec<usize>,
 }
 
@@ -51,7 +53,8 @@ impl VectorFn for InverseDynamicsBlock {
         let q = scatter(nq, &self.coords, &x[..n]);
         let qd = scatter(nq, &self.coords, &x[n..2 * n]);
         let qdd = scatter(nq, &self.coords, &x[2 * n..]);
-        let tau = mb.inverse_dynamics(&q, &qd, &qdd, &[]);
+        let kin = mb.kinematics_masked(&q, &qd, &qdd, Some(&self.mask));
+        let tau = mb.inverse_dynamics_with(&kin, &[], true);
         for (j, &c) in self.coords.iter().enumerate() {
             out[j] = tau[c];
         }
@@ -78,6 +81,8 @@ pub enum TendonState {
 /// applied generalised force `-F dL/dq` moved to the left-hand side).
 pub struct MuscleMomentBlock {
     pub model: Arc<Model>,
+    /// Bodies this block needs (see `Multibody::kinematics_masked`).
+    pub mask: Vec<bool>,
     pub muscle: usize,
     pub coords: Vec<usize>,
     pub tendon: TendonState,
@@ -103,13 +108,13 @@ impl VectorFn for MuscleMomentBlock {
         let (kin, f) = match self.tendon {
             TendonState::Rigid => {
                 let qd = scatter(nq, &self.coords, &x[n..2 * n]);
-                let kin = mb.kinematics(&q, &qd, &zero);
+                let kin = mb.kinematics_masked(&q, &qd, &zero, Some(&self.mask));
                 let l = m.path.length(mb, &kin, &q);
                 let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
                 let f = m.rigid(x[2 * n], l, v).tendon_force;
                 (kin, f)
             }
-            TendonState::Compliant => (mb.kinematics(&q, &zero, &zero), x[n] * m.max_isometric_force()),
+            TendonState::Compliant => (mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask)), x[n] * m.max_isometric_force()),
         };
         let grad = m.path.length_gradient(mb, &kin, &q);
         for (j, &c) in self.coords.iter().enumerate() {
@@ -121,6 +126,8 @@ impl VectorFn for MuscleMomentBlock {
 /// Compliant-tendon equilibrium residual; inputs `q, qdot` (spanned), `a, f_t, df_t`.
 pub struct MuscleEquilibriumBlock {
     pub model: Arc<Model>,
+    /// Bodies this block needs (see `Multibody::kinematics_masked`).
+    pub mask: Vec<bool>,
     pub muscle: usize,
     pub coords: Vec<usize>,
 }
@@ -139,7 +146,7 @@ impl VectorFn for MuscleEquilibriumBlock {
         let nq = mb.nq();
         let q = scatter(nq, &self.coords, &x[..n]);
         let qd = scatter(nq, &self.coords, &x[n..2 * n]);
-        let kin = mb.kinematics(&q, &qd, &vec![T::zero(); nq]);
+        let kin = mb.kinematics_masked(&q, &qd, &vec![T::zero(); nq], Some(&self.mask));
         let l = m.path.length(mb, &kin, &q);
         let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
         out[0] = m.compliant_implicit(x[2 * n], l, v, x[2 * n + 1], x[2 * n + 2]).equilibrium_residual;
@@ -168,6 +175,8 @@ impl VectorFn for ActivationBlock {
 /// Inputs: q (then qdot, qddot) of `coords`; one output per constrained direction.
 pub struct ConstraintBlock {
     pub model: Arc<Model>,
+    /// Bodies this block needs (see `Multibody::kinematics_masked`).
+    pub mask: Vec<bool>,
     pub constraint: usize,
     pub coords: Vec<usize>,
     pub level: usize,
@@ -188,7 +197,7 @@ impl VectorFn for ConstraintBlock {
         let q = scatter(nq, &self.coords, &x[..n]);
         let qd = if self.level >= 1 { scatter(nq, &self.coords, &x[n..2 * n]) } else { zero.clone() };
         let qdd = if self.level >= 2 { scatter(nq, &self.coords, &x[2 * n..]) } else { zero };
-        let kin = mb.kinematics(&q, &qd, &qdd);
+        let kin = mb.kinematics_masked(&q, &qd, &qdd, Some(&self.mask));
         let c = &self.model.constraints[self.constraint];
         let v = match self.level {
             0 => c.position_error(mb, &kin),
@@ -204,6 +213,8 @@ impl VectorFn for ConstraintBlock {
 /// (slacks).
 pub struct ConstraintJacobianTransposeBlock {
     pub model: Arc<Model>,
+    /// Bodies this block needs (see `Multibody::kinematics_masked`).
+    pub mask: Vec<bool>,
     pub constraint: usize,
     pub coords: Vec<usize>,
 }
@@ -221,7 +232,7 @@ impl VectorFn for ConstraintJacobianTransposeBlock {
         let nq = mb.nq();
         let q = scatter(nq, &self.coords, &x[..n]);
         let zero = vec![T::zero(); nq];
-        let kin = mb.kinematics(&q, &zero, &zero);
+        let kin = mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask));
         let c = &self.model.constraints[self.constraint];
         let ja = mb.point_jacobian(&kin, c.body_a, &Vec3::cst(c.point_a));
         let jb = mb.point_jacobian(&kin, c.body_b, &Vec3::cst(c.point_b));
@@ -344,7 +355,7 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
     let mut parts = vec![];
     let pick = |coords: &[usize], v: &[usize]| coords.iter().map(|&c| v[c]).collect::<Vec<usize>>();
     for group in subtree_groups(mb) {
-        let block = Arc::new(InverseDynamicsBlock { model: model.clone(), coords: group.clone() });
+        let block = Arc::new(InverseDynamicsBlock { model: model.clone(), mask: mb.coordinate_mask(&group), coords: group.clone() });
         let mut inputs = st(&pick(&group, &lay.q));
         inputs.extend(st(&pick(&group, &lay.qd)));
         inputs.extend(ct(&pick(&group, &lay.qdd)));
@@ -364,13 +375,13 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
             inputs.push(VarRef::State(lay.a[i]));
             TendonState::Rigid
         };
-        let block = Arc::new(MuscleMomentBlock { model: model.clone(), muscle: i, coords: coords.clone(), tendon });
+        let block = Arc::new(MuscleMomentBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone(), tendon });
         parts.push(PathPart { term: Term::new(format!("muscle {}", m.name), block, inputs), rows: coords.clone(), coef: 1.0 });
         if let (Some(f), Some(df)) = (lay.ft[i], lay.dft[i]) {
             let mut inputs = st(&pick(&coords, &lay.q));
             inputs.extend(st(&pick(&coords, &lay.qd)));
             inputs.extend([VarRef::State(lay.a[i]), VarRef::State(f), VarRef::Control(df)]);
-            let block = Arc::new(MuscleEquilibriumBlock { model: model.clone(), muscle: i, coords });
+            let block = Arc::new(MuscleEquilibriumBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords });
             prob.path.push(PathConstraint::single(
                 Term::new(format!("equilibrium {}", m.name), block, inputs),
                 vec![0.0],
@@ -383,7 +394,7 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
         let coords = constraint_coordinates(mb, k, &model);
         let mut inputs = st(&pick(&coords, &lay.q));
         inputs.extend(ct(&lay.lambda[k]));
-        let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), constraint: k, coords: coords.clone() });
+        let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone() });
         parts.push(PathPart { term: Term::new(format!("constraint force {}", c.name), block, inputs), rows: coords, coef: -1.0 });
     }
     prob.path.push(PathConstraint {
@@ -407,7 +418,7 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
             if level >= 2 {
                 inputs.extend(ct(&pick(&coords, &lay.qdd)));
             }
-            let block = Arc::new(ConstraintBlock { model: model.clone(), constraint: k, coords: coords.clone(), level });
+            let block = Arc::new(ConstraintBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone(), level });
             let points = match (level, bounds.periodic) {
                 (2, _) => Points::All,
                 (_, true) => Points::MeshExceptLast,
@@ -426,7 +437,7 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
                 .collect();
             let mut inputs = st(&pick(&coords, &lay.q));
             inputs.extend(slacks.iter().map(|&s| VarRef::Slack(s)));
-            let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), constraint: k, coords: coords.clone() });
+            let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone() });
             prob.corrections.push(DefectCorrection {
                 term: Term::new(format!("{} projection {which}", c.name), block, inputs),
                 states: pick(&coords, states),
@@ -434,6 +445,12 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
         }
     }
     Ok((prob, lay))
+}
+
+/// Bodies a muscle's path needs.
+fn path_mask(mb: &Multibody, m: &cadence_model::model::Muscle) -> Vec<bool> {
+    let bodies: Vec<usize> = m.path.points.iter().map(|p| p.body).collect();
+    mb.body_mask(&bodies)
 }
 
 /// The coordinates that move either body of constraint `k`.
