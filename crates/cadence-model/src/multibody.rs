@@ -76,6 +76,9 @@ pub struct Joint {
     /// Joint frame on the child, in child-body coordinates.
     pub child_offset: Transform<f64>,
     pub axes: Vec<JointAxis>,
+    /// The child body frame seen from the joint frame (`child_offset` inverted; set by
+    /// [`Multibody::add_body`]).
+    pub child_in_frame: Transform<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -198,6 +201,7 @@ impl Multibody {
         let child = self.bodies.len();
         let jidx = self.joints.len();
         joint.child = child;
+        joint.child_in_frame = joint.child_offset.inverse();
         let first_new = self.coordinates.len();
         for ax in &joint.axes {
             let n = ax.axis.iter().map(|a| a * a).sum::<f64>().sqrt();
@@ -309,7 +313,7 @@ impl Multibody {
             }
             let p = joint.parent;
             // Joint frame on the parent.
-            let mut frame = k.pose[p].compose(&Transform::lift(&joint.parent_offset));
+            let mut frame = k.pose[p].compose_const(&joint.parent_offset);
             let (mut w, mut al) = (k.omega[p], k.alpha[p]);
             let r0 = frame.pos - k.pose[p].pos;
             let mut v = k.vel[p] + w.cross(&r0);
@@ -329,7 +333,7 @@ impl Multibody {
                 k.axis_slope[a_idx] = slope;
                 match ax.motion {
                     Motion::Rotation => {
-                        frame.rot = frame.rot.mul_mat(&Mat3::rotation(ax.axis, th));
+                        frame.rot = frame.rot.rotate_about(ax.axis, th);
                         al = al + u.scale(th_dd) + w.cross(&u.scale(th_d));
                         w = w + u.scale(th_d);
                     }
@@ -344,8 +348,7 @@ impl Multibody {
                 }
             }
             // Child body frame from the joint frame on the child.
-            let child_in_frame = Transform::lift(&joint.child_offset.inverse());
-            let pose = frame.compose(&child_in_frame);
+            let pose = frame.compose_const(&joint.child_in_frame);
             let r = pose.pos - frame.pos;
             let c = joint.child;
             k.pose[c] = pose;
@@ -683,7 +686,7 @@ pub mod joints {
     }
 
     fn joint(name: &str, kind: JointKind, parent: usize, po: Transform<f64>, co: Transform<f64>, axes: Vec<JointAxis>) -> Joint {
-        Joint { name: name.to_string(), kind, parent, child: 0, parent_offset: po, child_offset: co, axes }
+        Joint { name: name.to_string(), kind, parent, child: 0, parent_offset: po, child_offset: co, axes, child_in_frame: Transform::identity() }
     }
 
     /// Rotation about the joint frame's z axis; `first` is the global index its coordinate gets.

@@ -141,6 +141,46 @@ impl<T: Real> Mat3<T> {
         }
         r
     }
+    /// `self * m` for a constant matrix (cheaper than lifting `m`: each product is scalar times f64).
+    pub fn mul_const(&self, m: &Mat3<f64>) -> Self {
+        let mut r = *self;
+        for i in 0..3 {
+            for j in 0..3 {
+                r.0[i][j] = self.0[i][0] * m.0[0][j] + self.0[i][1] * m.0[1][j] + self.0[i][2] * m.0[2][j];
+            }
+        }
+        r
+    }
+
+    /// `self * rotation(axis, angle)`, with the common principal axes done in 12 products.
+    pub fn rotate_about(&self, axis: [f64; 3], angle: T) -> Self {
+        let (s, c) = (angle.sin(), angle.cos());
+        // Columns (a, b) of self mix as a' = c a + s b, b' = -s a + c b for a rotation about the
+        // remaining principal axis.
+        let pair = match axis {
+            [0.0, 0.0, 1.0] => Some((0, 1, 1.0)),
+            [0.0, 0.0, -1.0] => Some((0, 1, -1.0)),
+            [1.0, 0.0, 0.0] => Some((1, 2, 1.0)),
+            [-1.0, 0.0, 0.0] => Some((1, 2, -1.0)),
+            [0.0, 1.0, 0.0] => Some((2, 0, 1.0)),
+            [0.0, -1.0, 0.0] => Some((2, 0, -1.0)),
+            _ => None,
+        };
+        match pair {
+            Some((a, b, sign)) => {
+                let s = s * sign;
+                let mut r = *self;
+                for i in 0..3 {
+                    let (x, y) = (self.0[i][a], self.0[i][b]);
+                    r.0[i][a] = x * c + y * s;
+                    r.0[i][b] = y * c - x * s;
+                }
+                r
+            }
+            None => self.mul_mat(&Mat3::rotation(axis, angle)),
+        }
+    }
+
     pub fn transpose(&self) -> Self {
         let mut r = *self;
         for i in 0..3 {
@@ -190,6 +230,16 @@ impl<T: Real> Transform<T> {
     pub fn compose(&self, o: &Self) -> Self {
         Transform { rot: self.rot.mul_mat(&o.rot), pos: self.rot.mul_vec(&o.pos) + self.pos }
     }
+    /// `self * o` for a constant transform; skips the rotation when `o`'s is the identity.
+    pub fn compose_const(&self, o: &Transform<f64>) -> Self {
+        let pos = self.rot.mul_vec(&Vec3::cst(o.pos.0)) + self.pos;
+        if o.rot == Mat3::<f64>::identity() {
+            Transform { rot: self.rot, pos }
+        } else {
+            Transform { rot: self.rot.mul_const(&o.rot), pos }
+        }
+    }
+
     pub fn inverse(&self) -> Self {
         let rt = self.rot.transpose();
         Transform { rot: rt, pos: -rt.mul_vec(&self.pos) }

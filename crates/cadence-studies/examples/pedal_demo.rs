@@ -18,6 +18,21 @@ fn main() {
     }
     let tr = transcribe(&cp.problem, scheme, n, &cp.guess).unwrap();
     println!("{:?}", tr.size());
+    if std::env::var("BENCHEVAL").is_ok() {
+        use cadence_nlp::Nlp;
+        let x = tr.nlp.x0.clone();
+        let lam = vec![0.3; tr.nlp.n_cons()];
+        let mut hv = vec![0.0; tr.nlp.hessian_sparsity().nnz()];
+        let mut jv = vec![0.0; tr.nlp.jacobian_sparsity().nnz()];
+        let t0 = std::time::Instant::now();
+        for _ in 0..5 { tr.nlp.hessian_values(&x, 1.0, &lam, &mut hv).unwrap(); }
+        let th = t0.elapsed().as_secs_f64() / 5.0;
+        let t0 = std::time::Instant::now();
+        for _ in 0..5 { tr.nlp.jacobian_values(&x, &mut jv).unwrap(); }
+        let tj = t0.elapsed().as_secs_f64() / 5.0;
+        println!("hessian {:.4} s, jacobian {:.4} s", th, tj);
+        return;
+    }
     let (v, name) = tr.max_violation(&tr.nlp.x0);
     println!("guess violation {v:.3e} at {name}");
     let mut opts = SolverOptions { max_iter: std::env::var("MAXIT").ok().and_then(|v| v.parse().ok()).unwrap_or(500), ..Default::default() };

@@ -342,6 +342,7 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
             child: 0,
             parent_offset: id,
             child_offset: id,
+            child_in_frame: id,
             axes: vec![
                 JointAxis { motion: Motion::Translation, axis: [1.0, 0.0, 0.0], coordinate: Some(kq), function: knee_tx.clone() },
                 JointAxis { motion: Motion::Translation, axis: [0.0, 1.0, 0.0], coordinate: Some(kq), function: knee_ty.clone() },

@@ -218,6 +218,8 @@ fn assemble(x: &Xml, gravity: [f64; 3], bodies: Vec<BodySpec>, joints: Vec<Joint
                 .into_iter()
                 .map(|a| JointAxis { motion: a.motion, axis: a.axis, coordinate: a.coordinate.map(|c| first + c), function: a.function })
                 .collect(),
+            // Filled in by Multibody::add_body.
+            child_in_frame: cadence_model::spatial::Transform::identity(),
         };
         let coords = j.coords.into_iter().map(|c| c.coordinate).collect();
         let child = mb.add_body(body, joint, coords).map_err(|e| x.err(j.node, e.0))?;
