@@ -187,6 +187,9 @@ pub struct Problem {
     pub corrections: Vec<DefectCorrection>,
     /// Scale of each state's defect rows (1 by default).
     pub defect_scale: Vec<f64>,
+    /// Controls that Hermite-Simpson constrains at each midpoint to the mean of the interval's
+    /// end values (Moco's `interpolate_control_mesh_interior_points`); other schemes ignore it.
+    pub midpoint_interpolated_controls: Vec<usize>,
 }
 
 impl Problem {
@@ -204,6 +207,7 @@ impl Problem {
             endpoints: vec![],
             corrections: vec![],
             defect_scale: vec![],
+            midpoint_interpolated_controls: vec![],
         }
     }
 

@@ -279,6 +279,20 @@ pub fn transcribe(problem: &Problem, scheme: Scheme, n_mesh: usize, guess: &Traj
             })?;
         }
     }
+    if scheme == Scheme::HermiteSimpson {
+        for &c in &problem.midpoint_interpolated_controls {
+            if c >= problem.controls.len() {
+                return Err(format!("midpoint-interpolated control index {c} does not exist"));
+            }
+            for k in 0..n_mesh - 1 {
+                let (a, m, b) = (2 * k, 2 * k + 1, 2 * k + 2);
+                let r = nlp.add_row(format!("midpoint {} interval {k}", problem.controls[c].name), 0.0, 0.0, 0.0);
+                nlp.add_linear(r, control_vars[m][c], 1.0);
+                nlp.add_linear(r, control_vars[a][c], -0.5);
+                nlp.add_linear(r, control_vars[b][c], -0.5);
+            }
+        }
+    }
     for pc in &problem.path {
         for p in 0..n_points {
             let on = match pc.points {

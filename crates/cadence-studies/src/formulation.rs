@@ -483,3 +483,95 @@ pub fn subtree_groups(mb: &Multibody) -> Vec<Vec<usize>> {
     }
     groups.into_iter().map(|(_, g)| g).collect()
 }
+
+/// A torque (or force) actuator on one coordinate: generalised force `optimal_force * u`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoordinateActuator {
+    pub name: String,
+    pub coordinate: usize,
+    pub optimal_force: f64,
+    pub control_bounds: [f64; 2],
+}
+
+/// Explicit dynamics: `qddot = FD(q, qdot, actuator controls)` (with constraint multipliers
+/// eliminated inside when the model has constraints). Inputs: all q, all qdot, then one control
+/// per actuator; outputs: all qddot. One block per point couples every coordinate, which is
+/// what an explicit formulation is; prefer [`implicit_problem`] for large models.
+pub struct ForwardDynamicsBlock {
+    pub model: Arc<Model>,
+    pub actuators: Vec<CoordinateActuator>,
+}
+
+impl VectorFn for ForwardDynamicsBlock {
+    fn n_in(&self) -> usize {
+        2 * self.model.multibody.nq() + self.actuators.len()
+    }
+    fn n_out(&self) -> usize {
+        self.model.multibody.nq()
+    }
+    fn eval<T: Real>(&self, x: &[T], p: &[f64], out: &mut [T]) {
+        let mb = &self.model.multibody;
+        let n = mb.nq();
+        let (q, qd) = (&x[..n], &x[n..2 * n]);
+        let mut tau = vec![T::zero(); n];
+        for (i, a) in self.actuators.iter().enumerate() {
+            tau[a.coordinate] += x[2 * n + i] * a.optimal_force;
+        }
+        if let Some(crank) = &self.model.crank {
+            // Explicit form: the load's inertia is not part of the tree, so only its torque enters.
+            let c = crank.coordinate;
+            tau[c] -= crank.load.resistive_torque(T::cst(p[0]), q[c], qd[c]);
+        }
+        let qdd = if self.model.constraints.is_empty() {
+            mb.forward_dynamics(q, qd, &tau, &[])
+        } else {
+            mb.forward_dynamics_constrained(q, qd, &tau, &[], &self.model.constraints).0
+        };
+        out.copy_from_slice(&qdd);
+    }
+}
+
+/// Explicit torque-driven dynamics of `model`: states q, qdot; controls one per actuator.
+/// (Muscles are not included in this form yet.)
+pub fn explicit_torque_problem(
+    model: Arc<Model>,
+    duration: Duration,
+    actuators: Vec<CoordinateActuator>,
+    speed_bound: f64,
+) -> Result<(Problem, VariableLayout), String> {
+    model.validate()?;
+    if !model.muscles.is_empty() {
+        return Err("the explicit torque-driven formulation does not include muscles; use the implicit formulation".into());
+    }
+    if let Some(crank) = &model.crank {
+        if crank.load.equivalent_inertia() != 0.0 {
+            return Err("the explicit formulation needs the crank load's inertia in the crank body; set it to 0 in the load".into());
+        }
+    }
+    let mb = &model.multibody;
+    let nq = mb.nq();
+    let mut prob = Problem::new(duration);
+    let mut lay = VariableLayout::default();
+    for c in &mb.coordinates {
+        lay.q.push(prob.add_state(VarSpec::new(c.name.clone(), c.range[0], c.range[1])));
+    }
+    for c in &mb.coordinates {
+        lay.qd.push(prob.add_state(VarSpec::new(format!("{}_speed", c.name), -speed_bound, speed_bound)));
+    }
+    let mut controls = vec![];
+    for a in &actuators {
+        if a.coordinate >= nq {
+            return Err(format!("actuator '{}' drives coordinate index {} which does not exist", a.name, a.coordinate));
+        }
+        controls.push(prob.add_control(VarSpec::new(a.name.clone(), a.control_bounds[0], a.control_bounds[1])));
+    }
+    lay.e = controls.clone();
+    let st = |v: &[usize]| v.iter().map(|&i| VarRef::State(i)).collect::<Vec<_>>();
+    prob.dynamics.push(Dynamics { term: Term::new("dq/dt", Arc::new(Identity(nq)), st(&lay.qd)), states: lay.q.clone() });
+    let mut inputs = st(&lay.q);
+    inputs.extend(st(&lay.qd));
+    inputs.extend(controls.iter().map(|&c| VarRef::Control(c)));
+    let block = Arc::new(ForwardDynamicsBlock { model: model.clone(), actuators });
+    prob.dynamics.push(Dynamics { term: Term::new("forward dynamics", block, inputs), states: lay.qd.clone() });
+    Ok((prob, lay))
+}
