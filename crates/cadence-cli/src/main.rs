@@ -1,1 +1,156 @@
-fn main() {}
+//! `cadence`: run a study file (`cadence run`) or benchmark the built-in demo (`cadence bench`).
+
+mod bench;
+mod output;
+mod run;
+mod study;
+
+use cadence_ocp::Scheme;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+const USAGE: &str = "\
+cadence - musculoskeletal optimal control by direct collocation
+
+Usage:
+  cadence run <study.toml> [--out DIR]
+  cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
+  cadence help | --help | -h
+  cadence --version
+
+Commands:
+  run     Solve the study file and write states.sto, controls.sto, outputs.csv,
+          iterations.csv and summary.json into its output folder: --out DIR (relative to
+          the working directory) if given, else [output] dir or out/<study file stem>,
+          relative to the study file's folder. The study file format is described in
+          docs/study-file.md; examples/pedaling.toml is the demo.
+  bench   Solve the built-in demo (the settings of examples/pedaling.toml) at --nodes
+          (default: the demo's 50) and at --baseline-nodes (default 25; 0 skips it), and
+          print solve time, iterations, the split between function/derivative evaluation
+          and the solver's linear algebra, per-iteration times and the ratios between
+          the two mesh sizes. --scheme backward-euler | trapezoidal | hermite-simpson,
+          --repeat K solves each case K times (best time reported), --max-iter N caps
+          the iterations, --json prints the report as JSON.
+
+Exit codes:
+  0  success (the solve converged)
+  1  the solve did not converge (files are written from the last iterate)
+  2  bad input: command line, study file, or a problem that cannot be set up
+  3  internal error
+";
+
+fn usage_error(msg: &str) -> ExitCode {
+    eprintln!("error: {msg}\n\nRun `cadence --help` for usage.");
+    ExitCode::from(run::EXIT_BAD_INPUT)
+}
+
+/// The value following a flag.
+fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> Result<&'a String, String> {
+    it.next().ok_or_else(|| format!("{flag} needs a value"))
+}
+
+fn number(v: &str, flag: &str, min: usize) -> Result<usize, String> {
+    match v.parse::<usize>() {
+        Ok(n) if n >= min => Ok(n),
+        _ => Err(format!("{flag} expects an integer >= {min}, got `{v}`")),
+    }
+}
+
+fn cmd_run(args: &[String]) -> ExitCode {
+    let mut study: Option<PathBuf> = None;
+    let mut out: Option<PathBuf> = None;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "-h" | "--help" => {
+                print!("{USAGE}");
+                return ExitCode::SUCCESS;
+            }
+            "--out" | "-o" => match value(&mut it, "--out") {
+                Ok(v) => out = Some(PathBuf::from(v)),
+                Err(e) => return usage_error(&e),
+            },
+            s if s.starts_with("--out=") => out = Some(PathBuf::from(&s["--out=".len()..])),
+            s if s.starts_with('-') && s.len() > 1 => return usage_error(&format!("unknown option `{s}` for `cadence run`")),
+            s => {
+                if study.is_some() {
+                    return usage_error(&format!("unexpected argument `{s}`: `cadence run` takes one study file"));
+                }
+                study = Some(PathBuf::from(s));
+            }
+        }
+    }
+    match study {
+        Some(p) => run::run(&p, out.as_deref()),
+        None => usage_error("`cadence run` needs a study file: cadence run <study.toml> [--out DIR]"),
+    }
+}
+
+fn cmd_bench(args: &[String]) -> ExitCode {
+    let mut b = bench::BenchArgs { nodes: None, baseline_nodes: 25, scheme: None, repeat: 1, max_iter: None, json: false };
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let r: Result<(), String> = (|| {
+            match a.as_str() {
+                "-h" | "--help" => return Err(String::new()),
+                "--json" => b.json = true,
+                "--nodes" => b.nodes = Some(number(value(&mut it, a)?, a, 3)?),
+                "--baseline-nodes" => b.baseline_nodes = number(value(&mut it, a)?, a, 0)?,
+                "--repeat" => b.repeat = number(value(&mut it, a)?, a, 1)?,
+                "--max-iter" => b.max_iter = Some(number(value(&mut it, a)?, a, 0)?),
+                "--scheme" => {
+                    let v = value(&mut it, a)?;
+                    b.scheme = Some(match v.as_str() {
+                        "backward-euler" => Scheme::BackwardEuler,
+                        "trapezoidal" => Scheme::Trapezoidal,
+                        "hermite-simpson" => Scheme::HermiteSimpson,
+                        _ => {
+                            return Err(format!(
+                                "--scheme expects backward-euler, trapezoidal or hermite-simpson, got `{v}`"
+                            ))
+                        }
+                    });
+                }
+                s => return Err(format!("unknown argument `{s}` for `cadence bench`")),
+            }
+            Ok(())
+        })();
+        match r {
+            Ok(()) => {}
+            Err(e) if e.is_empty() => {
+                print!("{USAGE}");
+                return ExitCode::SUCCESS;
+            }
+            Err(e) => return usage_error(&e),
+        }
+    }
+    bench::bench(&b)
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = std::panic::catch_unwind(|| match args.first().map(|s| s.as_str()) {
+        None => {
+            eprint!("{USAGE}");
+            ExitCode::from(run::EXIT_BAD_INPUT)
+        }
+        Some("-h" | "--help" | "help") => {
+            print!("{USAGE}");
+            ExitCode::SUCCESS
+        }
+        Some("-V" | "--version") => {
+            println!("cadence {}", env!("CARGO_PKG_VERSION"));
+            ExitCode::SUCCESS
+        }
+        Some("run") => cmd_run(&args[1..]),
+        Some("bench") => cmd_bench(&args[1..]),
+        Some(other) => usage_error(&format!("unknown command `{other}` (expected `run` or `bench`)")),
+    });
+    match result {
+        Ok(code) => code,
+        Err(_) => {
+            eprintln!("cadence: internal error (this is a bug; the message above says where)");
+            ExitCode::from(3)
+        }
+    }
+}

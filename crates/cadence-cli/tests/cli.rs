@@ -1,0 +1,272 @@
+//! The `cadence` binary as a user runs it: bad study files, a tiny solve that stops at its
+//! iteration limit, the usage text and the benchmark's JSON.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_cadence");
+
+struct Out {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn cadence(args: &[&str]) -> Out {
+    let o = Command::new(BIN).args(args).output().expect("cannot start the cadence binary");
+    Out {
+        code: o.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+    }
+}
+
+/// A fresh folder for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cadence-cli-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Write `text` as a study file in a fresh folder and run `cadence run` on it.
+fn run_study(name: &str, text: &str) -> (Out, PathBuf) {
+    let dir = scratch(name);
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    (cadence(&["run", path.to_str().unwrap()]), path)
+}
+
+/// A bad study: exit 2, one message naming the file and `needles`, no panic, nothing solved.
+fn assert_rejected(name: &str, text: &str, needles: &[&str]) {
+    let (out, path) = run_study(name, text);
+    assert_eq!(out.code, 2, "exit code for {name}\nstdout:\n{}\nstderr:\n{}", out.stdout, out.stderr);
+    assert!(out.stderr.starts_with("error: "), "{name}: {}", out.stderr);
+    assert!(out.stderr.contains(path.to_str().unwrap()), "{name}: message does not name the file: {}", out.stderr);
+    for n in needles {
+        assert!(out.stderr.contains(n), "{name}: message lacks `{n}`: {}", out.stderr);
+    }
+    assert!(!out.stderr.contains("panicked"), "{name}: {}", out.stderr);
+    assert!(!out.stdout.contains("iter"), "{name}: a solve started: {}", out.stdout);
+    assert_eq!(out.stderr.trim().lines().count(), 1, "{name}: expected one line: {}", out.stderr);
+}
+
+#[test]
+fn malformed_toml_is_rejected_with_its_line() {
+    assert_rejected("malformed", "[model]\nheight_m = 1.8\n[task\ncadence_rpm = 90\n", &["line 3", "invalid table header"]);
+    assert_rejected("unterminated", "[task]\ncadence_rpm = \"90\n", &["line 2"]);
+}
+
+#[test]
+fn unknown_keys_are_rejected_with_their_path() {
+    assert_rejected(
+        "unknown_model_key",
+        "[model]\nheight_m = 1.7\nhieght_m = 1.7\n",
+        &["line 3", "key `model.hieght_m`", "unknown field `hieght_m`", "expected one of", "`height_m`"],
+    );
+    assert_rejected("unknown_section", "[mesh]\nnodes = 10\n\n[solvr]\ntol = 1e-6\n", &["line 4", "unknown field `solvr`"]);
+    assert_rejected(
+        "unknown_solver_key",
+        "[solver]\nmax_itr = 3\n",
+        &["line 2", "key `solver.max_itr`", "unknown field `max_itr`", "`max_iter`"],
+    );
+    assert_rejected(
+        "unknown_load_key",
+        "[task.load]\nkind = \"constant-power\"\npower_w = 150\npower = 2\n",
+        &["key `task.load`", "unknown field `power`"],
+    );
+    assert_rejected("unknown_model_kind", "[model]\nkind = \"osim\"\n", &["key `model.kind`", "unknown variant `osim`", "`bicycle-rider`"]);
+}
+
+#[test]
+fn wrong_types_are_rejected_with_what_was_expected() {
+    assert_rejected(
+        "wrong_type_number",
+        "[task]\ncadence_rpm = \"fast\"\n",
+        &["line 2", "key `task.cadence_rpm`", "invalid type: string \"fast\", expected a number"],
+    );
+    assert_rejected("wrong_type_integer", "[mesh]\nnodes = 12.5\n", &["key `mesh.nodes`", "expected a non-negative integer"]);
+    assert_rejected("wrong_scheme", "[mesh]\nscheme = \"euler\"\n", &["key `mesh.scheme`", "`trapezoidal`"]);
+}
+
+#[test]
+fn missing_required_fields_are_named() {
+    assert_rejected("missing_power", "[task.load]\nkind = \"constant-power\"\n", &["key `task.load`", "missing field `power_w`"]);
+}
+
+#[test]
+fn out_of_range_values_are_rejected_with_the_range() {
+    assert_rejected(
+        "cadence_range",
+        "[task]\nrevolutions = 1\ncadence_rpm = 500\n",
+        &["line 3", "key `task.cadence_rpm`", "task.cadence_rpm = 500 is out of range", "[10, 250]"],
+    );
+    assert_rejected("nodes_range", "[mesh]\nnodes = 1\n", &["line 2", "key `mesh.nodes`", "[3, 2000]"]);
+    assert_rejected("saddle_range", "[model]\n\nsaddle_height_m = 2.0\n", &["line 3", "key `model.saddle_height_m`", "[0.3, 1.2]"]);
+    assert_rejected("power_range", "[task.load]\nkind = \"constant-power\"\npower_w = -10\n", &["line 3", "key `task.load.power_w`"]);
+    assert_rejected("tol_range", "[solver]\ntol = -1e-8\n", &["line 2", "key `solver.tol`", "positive"]);
+}
+
+#[test]
+fn missing_study_file_is_rejected() {
+    let out = cadence(&["run", "/nonexistent/folder/study.toml"]);
+    assert_eq!(out.code, 2);
+    assert!(out.stderr.contains("/nonexistent/folder/study.toml"), "{}", out.stderr);
+    assert!(out.stderr.contains("no such file"), "{}", out.stderr);
+}
+
+#[test]
+fn bad_command_lines_exit_2() {
+    for args in [&[][..], &["run"][..], &["frobnicate"][..], &["run", "a.toml", "--bogus"][..], &["bench", "--nodes", "x"][..]] {
+        let out = cadence(args);
+        assert_eq!(out.code, 2, "{args:?}: {}", out.stderr);
+        assert!(out.stderr.contains("Usage") || out.stderr.contains("error:"), "{args:?}: {}", out.stderr);
+    }
+}
+
+#[test]
+fn help_prints_usage() {
+    for flag in ["--help", "-h", "help"] {
+        let out = cadence(&[flag]);
+        assert_eq!(out.code, 0);
+        assert!(out.stdout.contains("cadence run <study.toml> [--out DIR]"), "{}", out.stdout);
+        assert!(out.stdout.contains("cadence bench"), "{}", out.stdout);
+    }
+}
+
+/// Data lines of a storage file: (column labels, rows).
+fn read_sto(path: &Path) -> (String, Vec<String>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.by_ref().take_while(|l| *l != "endheader").collect();
+    assert!(header.contains(&"inDegrees=no"), "{header:?}");
+    let labels = lines.next().unwrap().to_string();
+    (labels, lines.map(str::to_string).collect())
+}
+
+#[test]
+fn a_run_stopped_by_its_iteration_limit_writes_every_file_and_exits_1() {
+    let study = "\
+[mesh]
+nodes = 6
+[solver]
+max_iter = 3
+[output]
+dir = \"results\"   # relative to the study file's folder
+";
+    let (out, path) = run_study("tiny", study);
+    assert_eq!(out.code, 1, "stdout:\n{}\nstderr:\n{}", out.stdout, out.stderr);
+    let dir = path.parent().unwrap().join("results");
+
+    // Header, one progress line per reported iteration, results and paths. (ripopt 0.8 does not
+    // report the final iterate when it stops at max_iter, so 3 or 4 lines: iterations 0..=2 or 0..=3.)
+    assert!(out.stdout.contains("6 nodes, trapezoidal"), "{}", out.stdout);
+    let progress: Vec<&str> = out.stdout.lines().filter(|l| l.len() > 5 && l[..5].trim().parse::<usize>().is_ok()).collect();
+    assert!((3..=4).contains(&progress.len()), "{}", out.stdout);
+    for (i, l) in progress.iter().enumerate() {
+        assert_eq!(l[..5].trim().parse::<usize>().unwrap(), i, "{l}");
+        assert_eq!(l.split_whitespace().count(), 7, "{l}");
+    }
+    assert!(out.stdout.contains("MaxIterations"), "{}", out.stdout);
+    assert!(out.stdout.contains("(sum of 18 terms"), "{}", out.stdout);
+    for f in ["states.sto", "controls.sto", "outputs.csv", "iterations.csv", "summary.json"] {
+        assert!(out.stdout.contains(dir.join(f).to_str().unwrap()), "{f} not listed:\n{}", out.stdout);
+    }
+
+    let (labels, rows) = read_sto(&dir.join("states.sto"));
+    let labels: Vec<&str> = labels.split('\t').collect();
+    assert_eq!(labels[0], "time");
+    for l in ["crank_angle", "crank_angle_speed", "vasti_r_activation", "soleus_l_activation"] {
+        assert!(labels.contains(&l), "states.sto lacks {l}: {labels:?}");
+    }
+    assert_eq!(rows.len(), 6);
+    // Crank angle in radians: one revolution from 0 to 2 pi (periodicity is an equality constraint,
+    // not yet satisfied after 3 iterations, so only the start is exact).
+    let crank = labels.iter().position(|l| *l == "crank_angle").unwrap();
+    let first: Vec<f64> = rows[0].split('\t').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(first.len(), labels.len());
+    assert_eq!(first[0], 0.0);
+    assert!(first[crank].abs() < 1e-9, "crank angle starts at {}", first[crank]);
+    let last: Vec<f64> = rows[5].split('\t').map(|v| v.parse().unwrap()).collect();
+    assert!((last[0] - 60.0 / 90.0).abs() < 1e-12, "final time {}", last[0]);
+
+    let (labels, rows) = read_sto(&dir.join("controls.sto"));
+    assert!(labels.starts_with("time\t"));
+    assert!(labels.split('\t').any(|l| l == "glut_max_r_excitation"), "{labels}");
+    assert_eq!(rows.len(), 6);
+
+    let csv = std::fs::read_to_string(dir.join("outputs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head = lines.next().unwrap();
+    assert!(head.starts_with("time,crank_angle_deg,cadence_rpm,crank_power_w,pedal_force_x_r_N"), "{head}");
+    assert!(head.contains("vasti_r_force_N"), "{head}");
+    let ncol = head.split(',').count();
+    let body: Vec<&str> = lines.collect();
+    assert_eq!(body.len(), 6);
+    assert!(body.iter().all(|l| l.split(',').count() == ncol && l.split(',').all(|v| v.parse::<f64>().is_ok())));
+
+    let iters = std::fs::read_to_string(dir.join("iterations.csv")).unwrap();
+    assert!(iters.starts_with("iter,restoration,objective,inf_pr"));
+    assert_eq!(iters.lines().count(), 1 + progress.len());
+
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "MaxIterations");
+    assert_eq!(summary["success"], false);
+    assert_eq!(summary["iterations"], 3);
+    assert!(summary["status_message"].as_str().unwrap().contains("Iteration limit"));
+    assert_eq!(summary["nodes"], 6);
+    assert_eq!(summary["scheme"], "trapezoidal");
+    assert_eq!(summary["solver_backend"], "ripopt");
+    assert_eq!(summary["model"], "bicycle-rider");
+    let terms = summary["terms"].as_object().unwrap();
+    assert_eq!(terms.len(), 18);
+    assert!(terms.keys().all(|k| k.starts_with("effort ")));
+    let total: f64 = terms.values().map(|v| v.as_f64().unwrap()).sum();
+    let objective = summary["objective"].as_f64().unwrap();
+    assert!((total - objective).abs() <= 1e-12 * objective.abs().max(1.0), "{total} vs {objective}");
+    assert!((summary["term_groups"]["effort"].as_f64().unwrap() - total).abs() <= 1e-12 * total.abs());
+    assert!(summary["solve_time_s"].as_f64().unwrap() > 0.0);
+    let t = &summary["timing"];
+    let parts: f64 = ["objective_s", "gradient_s", "constraints_s", "jacobian_s", "hessian_s", "setup_s"]
+        .iter()
+        .map(|k| t[k].as_f64().unwrap())
+        .sum();
+    assert!((parts - t["evaluation_s"].as_f64().unwrap()).abs() < 1e-9);
+    assert!(summary["problem_size"]["variables"].as_u64().unwrap() > 0);
+    assert!(summary["average_cadence_rpm"].as_f64().unwrap().is_finite());
+    assert!(summary["max_violation"].as_f64().unwrap() > 0.0, "3 iterations cannot be feasible");
+    assert!(summary["study"].as_str().unwrap().ends_with("tiny.toml"));
+    assert_eq!(summary["cadence_version"], env!("CARGO_PKG_VERSION"));
+}
+
+#[test]
+fn out_flag_overrides_the_output_folder() {
+    let dir = scratch("out_flag");
+    let study = dir.join("s.toml");
+    std::fs::write(&study, "[mesh]\nnodes = 4\nscheme = \"backward-euler\"\n[solver]\nmax_iter = 0\n").unwrap();
+    let target = dir.join("elsewhere");
+    let out = cadence(&["run", study.to_str().unwrap(), "--out", target.to_str().unwrap()]);
+    assert_eq!(out.code, 1, "{}\n{}", out.stdout, out.stderr);
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(target.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["scheme"], "backward-euler");
+    assert_eq!(summary["iterations"], 0);
+    assert!(!dir.join("out").exists(), "the default folder was used despite --out");
+}
+
+#[test]
+fn bench_reports_both_mesh_sizes_as_json() {
+    let out = cadence(&["bench", "--nodes", "5", "--baseline-nodes", "4", "--max-iter", "2", "--json"]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let r: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    let cases = r["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 2);
+    assert_eq!(cases[0]["nodes"], 4);
+    assert_eq!(cases[1]["nodes"], 5);
+    assert_eq!(cases[1]["best"]["iterations"], 2);
+    assert_eq!(cases[1]["best"]["status"], "MaxIterations");
+    assert!(cases[1]["size"]["variables"].as_u64().unwrap() > cases[0]["size"]["variables"].as_u64().unwrap());
+    assert!((r["ratios"]["nodes"].as_f64().unwrap() - 1.25).abs() < 1e-12);
+    assert!(r["cores"].as_u64().unwrap() >= 1);
+    let t = &cases[1]["best"]["timing"];
+    assert!(t["solver_s"].as_f64().unwrap() >= 0.0 && t["hessian_s"].as_f64().unwrap() > 0.0);
+}
