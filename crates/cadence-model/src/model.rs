@@ -5,7 +5,9 @@
 use crate::activation::ActivationDynamics;
 use crate::crank::CrankLoad;
 use crate::multibody::{Multibody, PointConstraint};
-use crate::muscle::{DeGrooteFregly2016, MuscleOutput};
+use crate::muscle::millard::Millard2012Equilibrium;
+use crate::muscle::thelen::Thelen2003;
+use crate::muscle::{fiber_length, DeGrooteFregly2016, MuscleOutput};
 use crate::path::GeometryPath;
 use crate::scalar::Real;
 
@@ -13,6 +15,10 @@ use crate::scalar::Real;
 #[derive(Clone, Debug)]
 pub enum MuscleModel {
     DeGrooteFregly2016(DeGrooteFregly2016),
+    /// OpenSim Millard2012EquilibriumMuscle (state: fibre length).
+    Millard2012(Box<Millard2012Equilibrium>),
+    /// OpenSim Thelen2003Muscle (state: fibre length).
+    Thelen2003(Thelen2003),
 }
 
 /// A muscle-tendon unit: its path, its force model and its activation dynamics.
@@ -28,24 +34,53 @@ impl Muscle {
     pub fn max_isometric_force(&self) -> f64 {
         match &self.model {
             MuscleModel::DeGrooteFregly2016(m) => m.max_isometric_force,
+            MuscleModel::Millard2012(m) => m.max_isometric_force(),
+            MuscleModel::Thelen2003(m) => m.max_isometric_force,
         }
     }
     /// True when the tendon is compliant (the muscle then has a normalised tendon force state).
     pub fn compliant(&self) -> bool {
         match &self.model {
             MuscleModel::DeGrooteFregly2016(m) => !m.ignore_tendon_compliance,
+            MuscleModel::Millard2012(m) => !m.ignore_tendon_compliance(),
+            MuscleModel::Thelen2003(m) => !m.ignore_tendon_compliance,
         }
     }
     /// Rigid-tendon force state at a muscle-tendon length and lengthening speed.
     pub fn rigid<T: Real>(&self, a: T, l_mt: T, v_mt: T) -> MuscleOutput<T> {
         match &self.model {
             MuscleModel::DeGrooteFregly2016(m) => m.tendon_force_rigid(a, l_mt, v_mt),
+            MuscleModel::Millard2012(m) => m.tendon_force_rigid(a, l_mt, v_mt),
+            MuscleModel::Thelen2003(m) => m.tendon_force_rigid(a, l_mt, v_mt),
         }
     }
     /// Compliant-tendon state in implicit form (normalised tendon force and its derivative).
     pub fn compliant_implicit<T: Real>(&self, a: T, l_mt: T, v_mt: T, f_t: T, df_t: T) -> MuscleOutput<T> {
         match &self.model {
             MuscleModel::DeGrooteFregly2016(m) => m.compliant_implicit(a, l_mt, v_mt, f_t, df_t),
+            MuscleModel::Millard2012(m) => m.compliant_implicit(a, l_mt, v_mt, f_t, df_t),
+            MuscleModel::Thelen2003(m) => m.compliant_implicit(a, l_mt, v_mt, f_t, df_t),
+        }
+    }
+    /// Compliant tendon with the fibre length as the state (OpenSim's `fiber_length` state of
+    /// Millard2012 and Thelen2003): the fibre velocity, i.e. the state derivative, with everything
+    /// else. Rigid-tendon muscles ignore `l_m` and give [`Muscle::rigid`].
+    pub fn fiber_length_explicit<T: Real>(&self, a: T, l_mt: T, v_mt: T, l_m: T) -> MuscleOutput<T> {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => fiber_length::degroote_fiber_velocity_explicit(m, a, l_mt, v_mt, l_m),
+            MuscleModel::Millard2012(m) => m.fiber_velocity_explicit(a, l_mt, v_mt, l_m),
+            MuscleModel::Thelen2003(m) => m.fiber_velocity_explicit(a, l_mt, v_mt, l_m),
+        }
+    }
+    /// Fibre-length state in implicit form: the fibre velocity `v_m` is a control and
+    /// `equilibrium_residual` must be driven to 0.
+    pub fn fiber_length_implicit<T: Real>(&self, a: T, l_mt: T, v_mt: T, l_m: T, v_m: T) -> MuscleOutput<T> {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => {
+                fiber_length::degroote_fiber_length_implicit(m, a, l_mt, v_mt, l_m, v_m)
+            }
+            MuscleModel::Millard2012(m) => m.fiber_length_implicit(a, l_mt, v_mt, l_m, v_m),
+            MuscleModel::Thelen2003(m) => m.fiber_length_implicit(a, l_mt, v_mt, l_m, v_m),
         }
     }
 }
@@ -78,6 +113,8 @@ impl Model {
             m.activation.validate(&m.name)?;
             match &m.model {
                 MuscleModel::DeGrooteFregly2016(d) => d.validate()?,
+                MuscleModel::Millard2012(d) => d.validate()?,
+                MuscleModel::Thelen2003(d) => d.validate()?,
             }
         }
         for c in &self.constraints {

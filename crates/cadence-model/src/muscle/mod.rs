@@ -4,7 +4,13 @@
 //! Every model reports the same [`MuscleOutput`], so that `outputs.csv`, metabolic models and
 //! plots do not depend on which muscle model produced the numbers.
 
+pub mod convert;
+pub mod curves;
 pub mod degroote;
+pub mod fiber_length;
+pub mod millard;
+pub mod pennation;
+pub mod thelen;
 
 pub use degroote::{CurveConstants, CurveSet, DeGrooteFregly2016};
 
