@@ -18,6 +18,11 @@ pub trait VectorFn: Send + Sync {
     fn is_linear(&self) -> bool {
         false
     }
+    /// True when `d2 f / dx_r dx_c` is zero for every output and every `x` (`r >= c`), for
+    /// example between two inputs the function is linear in; those passes are skipped.
+    fn zero_second_derivative(&self, _r: usize, _c: usize) -> bool {
+        false
+    }
 }
 
 /// Values at `x`.
@@ -50,6 +55,10 @@ pub fn weighted_hessian<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], w: &[
     let mut out = vec![HyperDual::cst(0.0); m];
     for r in 0..n {
         for c in 0..=r {
+            if f.zero_second_derivative(r, c) {
+                hess[r * (r + 1) / 2 + c] = 0.0;
+                continue;
+            }
             xh[r].du.re = 1.0; // direction 1 on input r
             xh[c].re.du = 1.0; // direction 2 on input c
             out.iter_mut().for_each(|v| *v = HyperDual::cst(0.0));

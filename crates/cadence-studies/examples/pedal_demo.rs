@@ -45,6 +45,9 @@ fn main() {
     if let Ok(v) = std::env::var("PL") {
         opts.print_level = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("MUINIT") {
+        opts.mu_init = Some(v.parse().unwrap());
+    }
     if let Ok(v) = std::env::var("TOL") {
         opts.tol = v.parse().unwrap();
     }

@@ -194,6 +194,8 @@ pub struct CrankPowerBlock {
     pub model: Arc<Model>,
     pub coords: Vec<usize>,
     pub crank: usize,
+    /// Newtons per unit of a multiplier variable.
+    pub lambda_scale: f64,
 }
 
 impl VectorFn for CrankPowerBlock {
@@ -224,7 +226,7 @@ impl VectorFn for CrankPowerBlock {
                 k += 1;
             }
         }
-        out[0] = torque * omega;
+        out[0] = torque * omega * self.lambda_scale;
     }
 }
 
@@ -292,7 +294,7 @@ pub fn build(params: &BikeRiderParams, task: &CyclingTask) -> Result<CyclingProb
         let mut inputs: Vec<VarRef> = coords.iter().map(|&c| VarRef::State(vars.q[c])).collect();
         inputs.push(VarRef::State(vars.qd[crank]));
         inputs.extend(vars.lambda.iter().flatten().map(|&l| VarRef::Control(l)));
-        let block = Arc::new(CrankPowerBlock { model: model.clone(), coords, crank });
+        let block = Arc::new(CrankPowerBlock { model: model.clone(), coords, crank, lambda_scale: vars.lambda_scale });
         problem.averages.push(AverageConstraint {
             term: Term::new("crank power", block, inputs),
             lower: p - task.average_power_tolerance_w,
@@ -473,7 +475,7 @@ impl CyclingProblem {
         for m in &self.model.muscles {
             labels.push(format!("{}_force_N", m.name));
         }
-        let power_block = CrankPowerBlock { model: self.model.clone(), coords: (0..nq).collect(), crank };
+        let power_block = CrankPowerBlock { model: self.model.clone(), coords: (0..nq).collect(), crank, lambda_scale: self.vars.lambda_scale };
         let mut rows = vec![];
         let mut power = vec![];
         for (i, &t) in traj.time.iter().enumerate() {
@@ -493,7 +495,7 @@ impl CyclingProblem {
             let mut row = vec![t, q[crank].to_degrees(), qd[crank] * 60.0 / (2.0 * PI), p[0]];
             for side in 0..2 {
                 // Force of the foot on the pedal: opposite to the multiplier force on the foot.
-                let l = &self.vars.lambda.get(side).map(|v| v.iter().map(|&k| u[k]).collect::<Vec<f64>>()).unwrap_or_default();
+                let l = &self.vars.lambda.get(side).map(|v| v.iter().map(|&k| u[k] * self.vars.lambda_scale).collect::<Vec<f64>>()).unwrap_or_default();
                 row.push(-l.first().copied().unwrap_or(0.0));
                 row.push(-l.get(1).copied().unwrap_or(0.0));
                 let rot = kin.pose[self.layout.calcn[side]].rot;

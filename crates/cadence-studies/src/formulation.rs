@@ -43,6 +43,11 @@ impl VectorFn for InverseDynamicsBlock {
     fn n_in(&self) -> usize {
         3 * self.coords.len()
     }
+    /// Inverse dynamics is linear in the accelerations (`M(q) qddot + ...`).
+    fn zero_second_derivative(&self, r: usize, c: usize) -> bool {
+        let n = self.coords.len();
+        r >= 2 * n && c >= n
+    }
     fn n_out(&self) -> usize {
         self.coords.len()
     }
@@ -186,6 +191,16 @@ impl VectorFn for ConstraintBlock {
     fn n_in(&self) -> usize {
         (self.level + 1) * self.coords.len()
     }
+    /// `phi_dot = J qdot` is linear in qdot; `phi_ddot = J qddot + Jdot qdot` is linear in
+    /// qddot.
+    fn zero_second_derivative(&self, r: usize, c: usize) -> bool {
+        let n = self.coords.len();
+        match self.level {
+            1 => r >= n && c >= n,
+            2 => r >= 2 * n && c >= n,
+            _ => false,
+        }
+    }
     fn n_out(&self) -> usize {
         self.model.constraints[self.constraint].len()
     }
@@ -223,6 +238,10 @@ impl VectorFn for ConstraintJacobianTransposeBlock {
     fn n_in(&self) -> usize {
         self.coords.len() + self.model.constraints[self.constraint].len()
     }
+    /// Linear in the multipliers.
+    fn zero_second_derivative(&self, r: usize, c: usize) -> bool {
+        c >= self.coords.len()
+    }
     fn n_out(&self) -> usize {
         self.coords.len()
     }
@@ -250,6 +269,9 @@ impl VectorFn for ConstraintJacobianTransposeBlock {
 /// Bounds of the implicit formulation's auxiliary variables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImplicitOptions {
+    /// Units of the multiplier variables, in newtons: the NLP variable is `lambda / scale`, so
+    /// pedal forces of hundreds of newtons are numbers of order one for the solver.
+    pub multiplier_scale: f64,
     /// The task makes q and qdot periodic: position and velocity constraints are then implied
     /// at the last mesh point and are not imposed there again (that would make rows dependent).
     pub periodic: bool,
@@ -265,6 +287,7 @@ pub struct ImplicitOptions {
 impl Default for ImplicitOptions {
     fn default() -> Self {
         ImplicitOptions {
+            multiplier_scale: 100.0,
             periodic: false,
             speed: 50.0,
             acceleration: 2000.0,
@@ -290,6 +313,8 @@ pub struct VariableLayout {
     pub dft: Vec<Option<usize>>,
     /// Per constraint, one multiplier control per direction.
     pub lambda: Vec<Vec<usize>>,
+    /// Constraint force (N) per unit of a multiplier variable.
+    pub lambda_scale: f64,
 }
 
 /// The implicit dynamics of `model` as a [`Problem`] with no goals yet.
@@ -298,7 +323,10 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
     let mb = &model.multibody;
     let nq = mb.nq();
     let mut prob = Problem::new(duration);
-    let mut lay = VariableLayout::default();
+    let mut lay = VariableLayout { lambda_scale: bounds.multiplier_scale, ..Default::default() };
+    if !(bounds.multiplier_scale > 0.0) {
+        return Err(format!("multiplier scale must be positive, got {}", bounds.multiplier_scale));
+    }
     for c in &mb.coordinates {
         lay.q.push(prob.add_state(VarSpec::new(c.name.clone(), c.range[0], c.range[1])));
     }
@@ -327,7 +355,10 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
     for c in &model.constraints {
         lay.lambda.push(
             (0..c.len())
-                .map(|d| prob.add_control(VarSpec::new(format!("{}_lambda{d}", c.name), -bounds.multiplier, bounds.multiplier)))
+                .map(|d| {
+                    let b = bounds.multiplier / bounds.multiplier_scale;
+                    prob.add_control(VarSpec::new(format!("{}_lambda{d}", c.name), -b, b))
+                })
                 .collect(),
         );
     }
@@ -395,7 +426,11 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
         let mut inputs = st(&pick(&coords, &lay.q));
         inputs.extend(ct(&lay.lambda[k]));
         let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone() });
-        parts.push(PathPart { term: Term::new(format!("constraint force {}", c.name), block, inputs), rows: coords, coef: -1.0 });
+        parts.push(PathPart {
+            term: Term::new(format!("constraint force {}", c.name), block, inputs),
+            rows: coords,
+            coef: -bounds.multiplier_scale,
+        });
     }
     prob.path.push(PathConstraint {
         name: "equations of motion".into(),
