@@ -3,7 +3,9 @@
 
 pub mod activation;
 pub mod ad;
+pub mod constraint;
 pub mod crank;
+pub mod force;
 pub mod function;
 pub mod integrate;
 pub mod model;
@@ -12,5 +14,6 @@ pub mod muscle;
 pub mod path;
 pub mod scalar;
 pub mod spatial;
+pub mod wrap;
 
 pub use scalar::{Dual, HyperDual, Real};

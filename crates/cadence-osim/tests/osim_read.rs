@@ -37,11 +37,13 @@ fn shared_models_structure() {
     let crank = park.multibody.coordinate_index("crank_angle").unwrap();
     assert_eq!(park.multibody.coordinates[crank].default_speed, 3.2812);
     assert!(park.multibody.coordinates[crank].clamped);
-    // Muscles, springs and the crank torque are listed, not dropped.
-    let ignored: Vec<String> = park.report.ignored.iter().map(|n| n.to_string()).collect();
-    assert_eq!(ignored.iter().filter(|n| n.starts_with("Millard2012EquilibriumMuscle")).count(), 18);
-    assert!(ignored.iter().any(|n| n.starts_with("PrescribedForce 'CrankTorque' at line 2488")), "{ignored:?}");
-    assert_eq!(ignored.iter().filter(|n| n.starts_with("PointToPointSpring")).count(), 2);
+    // Muscles (with their paths and wraps), springs and the crank torque are read.
+    assert_eq!(park.muscles.len(), 18);
+    assert!(park.muscles.iter().all(|m| m.opensim_type == "Millard2012EquilibriumMuscle"));
+    assert_eq!(park.muscles.iter().map(|m| m.path.wraps.len()).sum::<usize>(), 16);
+    let crank_torque = park.forces.iter().find(|f| f.element.name() == "CrankTorque").unwrap();
+    assert_eq!((crank_torque.opensim_type.as_str(), crank_torque.line), ("PrescribedForce", 2488));
+    assert_eq!(park.forces.iter().filter(|f| f.opensim_type == "PointToPointSpring").count(), 2);
     assert!(park.report.unsupported.is_empty() && park.report.warnings.is_empty(), "{}", park.report);
     let knee = &park.multibody.joints[park.multibody.body_joint[park.multibody.body_index("tibia_r").unwrap()].unwrap()];
     assert_eq!(knee.kind, JointKind::Custom);
@@ -53,14 +55,15 @@ fn shared_models_structure() {
     use MotionType::*;
     // As OpenSim 4.6 reports them (Coordinate::getMotionType).
     assert_eq!(types, [Rotational, Translational, Translational, Rotational, Rotational, Coupled, Rotational]);
-    assert!(leg.report.ignored.iter().any(|n| n.element == "CoordinateCouplerConstraint" && n.name == "pat_angle_r"));
+    assert!(leg.constraints.iter().any(|c| c.opensim_type == "CoordinateCouplerConstraint" && c.name() == "pat_angle_r"));
     assert_eq!(leg.multibody.coordinates[1].motion, Motion::Translation);
 
     let arm = read_osim(d.join("opensim-models/arm26.osim"), &opts).unwrap();
     assert_eq!(arm.coordinate_names, ["r_shoulder_elev", "r_elbow_flex"]);
     assert_eq!(arm.multibody.gravity, [0.0, -9.8066, 0.0]);
     let meta = read_osim(d.join("opensim-models/subject01_metabolics.osim"), &opts).unwrap();
-    assert!(meta.report.ignored.iter().any(|n| n.element == "Umberger2010MuscleMetabolicsProbe"));
+    assert_eq!(meta.probes.len(), 1);
+    assert_eq!(meta.probes[0].muscles.len(), 18);
 }
 
 #[test]
@@ -90,7 +93,9 @@ fn opensim3_upgrade_rounding_is_optional() {
     let (a, b) = (exact.multibody.joints[knee].parent_offset.rot.0, rounded.multibody.joints[knee].parent_offset.rot.0);
     let diff = (0..9).map(|k| (a[k / 3][k % 3] - b[k / 3][k % 3]).abs()).fold(0.0, f64::max);
     assert!(diff > 1e-7 && diff < 1e-5, "{diff}");
-    assert_eq!(exact.report.ignored.len(), 2, "{}", exact.report);
+    // The marker is listed as ignored; the coordinate actuator is read.
+    assert_eq!(exact.report.ignored.len(), 1, "{}", exact.report);
+    assert_eq!(exact.forces.len(), 1);
 }
 
 #[test]

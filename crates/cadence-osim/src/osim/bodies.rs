@@ -58,13 +58,10 @@ pub fn read_bodies<'b, 'i>(
     Ok(out)
 }
 
-/// Wrap objects and non-frame components belong to muscle paths and forces, read later.
+/// Non-frame components of a body are not read (wrap objects are read by `paths`).
 fn note_body_components(x: &Xml, body: N, report: &mut Report) {
     let body_name = body.attribute("name").unwrap_or("");
-    let lists = Xml::child(body, "WrapObjectSet")
-        .into_iter()
-        .flat_map(set_objects)
-        .chain(Xml::child(body, "components").into_iter().flat_map(Xml::elements));
+    let lists = Xml::child(body, "components").into_iter().flat_map(Xml::elements);
     for c in lists {
         if c.tag_name().name() == "PhysicalOffsetFrame" {
             continue;

@@ -2,17 +2,22 @@
 //!
 //! One module per part of the file, so that parts can be added one at a time:
 //! [`bodies`], [`joints`] (with [`frames`] for 4.x socket paths and [`functions`] for transform
-//! axis functions). Forces (muscles, springs, prescribed forces, contact) and constraints are the
-//! next modules (`forces.rs`, `constraints.rs`); until they exist every element of those sets is
-//! listed in [`Report::ignored`], so nothing is dropped silently.
+//! axis functions), [`paths`] (muscle paths and wrap objects), [`forces`] (muscles, springs,
+//! prescribed forces, limit forces, actuators, contact; metabolics probes) and [`constraints`].
+//! What is not read is listed in the [`Report`], so nothing is dropped silently.
 
 pub mod bodies;
+pub mod constraints;
+pub mod forces;
 pub mod frames;
 pub mod functions;
 pub mod joints;
+pub mod paths;
 pub mod report;
 mod xml;
 
+pub use constraints::{ConstraintKind, OsimConstraint};
+pub use forces::{MillardParams, MuscleParams, OsimForce, OsimMuscle, ThelenParams, Umberger2010Probe};
 pub use joints::MotionType;
 pub use report::{Note, Report};
 
@@ -46,6 +51,9 @@ pub struct ReadOptions {
     /// precision). Off by default, so the file's values are used as OpenSim 3.x used them; on,
     /// the model reproduces OpenSim 4.x. No effect on 4.x files.
     pub round_like_opensim4_upgrade: bool,
+    /// How wrapped path segments are computed (see `cadence_model::wrap`): the geodesic
+    /// (default; smooth, for optimisation) or OpenSim 4.6's approximations (for comparison).
+    pub wrap_algorithm: cadence_model::wrap::WrapAlgorithm,
 }
 
 /// What a model coordinate is in OpenSim terms, parallel to `Multibody::coordinates`.
@@ -81,8 +89,15 @@ pub struct OsimModel {
     pub coordinate_names: Vec<String>,
     pub coordinates: Vec<CoordinateInfo>,
     pub joints: Vec<JointInfo>,
-    // Muscles, paths, springs, prescribed forces, contact and constraints get their fields here
-    // when forces.rs / constraints.rs are written.
+    /// Muscles of the ForceSet, in file order, with their paths.
+    pub muscles: Vec<OsimMuscle>,
+    /// The other forces of the ForceSet.
+    pub forces: Vec<OsimForce>,
+    pub constraints: Vec<OsimConstraint>,
+    /// Metabolics probes of the ProbeSet (parameters only).
+    pub probes: Vec<Umberger2010Probe>,
+    /// Names of the wrap objects on the bodies, in file order.
+    pub wrap_objects: Vec<String>,
     pub report: Report,
 }
 
@@ -118,6 +133,11 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
     let bodies = bodies::read_bodies(&x, model, dialect, options, &mut report)?;
     let joints = joints::read_joints(&x, model, dialect, options, &mut report)?;
     let tree = assemble(&x, gravity, bodies, joints, &mut report)?;
+    let wraps = paths::read_wrap_objects(&x, model, dialect, &tree.multibody, &mut report)?;
+    let ctx = paths::PathContext { x: &x, model, dialect, mb: &tree.multibody, wraps: &wraps, algorithm: options.wrap_algorithm };
+    let motion: Vec<MotionType> = tree.coordinates.iter().map(|c| c.motion_type).collect();
+    let forces = forces::read_forces(&ctx, &motion, &mut report)?;
+    let constraints = constraints::read_constraints(&ctx, &mut report)?;
     note_model_elements(&x, model, &mut report);
     if options.strict {
         if let Some(n) = report.unsupported.first() {
@@ -138,6 +158,11 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
         coordinates: tree.coordinates,
         joints: tree.joints,
         multibody: tree.multibody,
+        muscles: forces.muscles,
+        forces: forces.forces,
+        constraints,
+        probes: forces.probes,
+        wrap_objects: wraps.order,
         report,
     })
 }
@@ -244,8 +269,13 @@ fn assemble(x: &Xml, gravity: [f64; 3], bodies: Vec<BodySpec>, joints: Vec<Joint
     Ok(Tree { multibody: mb, coordinates, joints: infos })
 }
 
-/// Model properties that carry no dynamics, or that `bodies`/`joints` read.
-const READ_OR_DESCRIPTIVE: [&str; 11] = [
+/// Model properties that carry no dynamics, or that `bodies`/`joints`/`forces`/`constraints`
+/// read (contact geometry is read through the forces that use it).
+const READ_OR_DESCRIPTIVE: [&str; 15] = [
+    "ForceSet",
+    "ConstraintSet",
+    "ProbeSet",
+    "ContactGeometrySet",
     "Ground",
     "gravity",
     "BodySet",
@@ -259,9 +289,8 @@ const READ_OR_DESCRIPTIVE: [&str; 11] = [
     "validationLog",
 ];
 
-/// Sets whose elements later modules will read.
-const NOT_YET_READ: [&str; 8] =
-    ["ForceSet", "ConstraintSet", "ProbeSet", "ControllerSet", "ContactGeometrySet", "MarkerSet", "ComponentSet", "components"];
+/// Sets whose elements are not read.
+const NOT_YET_READ: [&str; 4] = ["ControllerSet", "MarkerSet", "ComponentSet", "components"];
 
 fn note_model_elements(x: &Xml, model: N, report: &mut Report) {
     for e in Xml::elements(model) {

@@ -1,0 +1,411 @@
+//! Force elements other than muscles, each as OpenSim 4.6 computes it: point-to-point springs,
+//! prescribed forces (functions of time), coordinate limit forces, actuators driven by a control
+//! (coordinate, point and torque actuators) and smooth sphere/half-space contact.
+//!
+//! Every element gives its effect as [`AppliedForces`]: body loads (forces at ground points and
+//! torques, in ground coordinates, for [`Multibody::inverse_dynamics`] and friends) plus
+//! generalised forces on coordinates. All of it is generic over [`Real`]; the few switches
+//! (limit-force steps, friction saturation) branch on the values only.
+
+use crate::function::Function1;
+use crate::multibody::{BodyLoad, Kinematics, Multibody, GROUND};
+use crate::scalar::Real;
+use crate::spatial::{Transform, Vec3};
+
+/// Loads and generalised forces produced by one element.
+#[derive(Clone, Debug)]
+pub struct AppliedForces<T> {
+    pub loads: Vec<BodyLoad<T>>,
+    /// (coordinate, generalised force).
+    pub generalized: Vec<(usize, T)>,
+}
+
+impl<T: Real> AppliedForces<T> {
+    fn none() -> Self {
+        AppliedForces { loads: vec![], generalized: vec![] }
+    }
+    fn push_load(&mut self, body: usize, point: Vec3<T>, force: Vec3<T>, torque: Vec3<T>) {
+        if body != GROUND {
+            self.loads.push(BodyLoad { body, point, force, torque });
+        }
+    }
+    /// Add these loads' generalised forces `J^T f` and the coordinate forces into `tau`.
+    pub fn add_generalized(&self, mb: &Multibody, kin: &Kinematics<T>, tau: &mut [T]) {
+        for l in &self.loads {
+            let local = kin.pose[l.body].inverse().apply(&l.point);
+            let j = mb.point_jacobian(kin, l.body, &local);
+            for (c, jc) in j.iter().enumerate() {
+                tau[c] += l.force.dot(jc);
+            }
+            if l.torque.dot(&l.torque).re() != 0.0 {
+                // Angular velocity per unit coordinate rate: with r_i = R e_i and
+                // d_i = J(e_i) - J(0) = w x r_i, w = (sum_i r_i x d_i) / 2.
+                let rot = kin.pose[l.body].rot;
+                let o = mb.point_jacobian(kin, l.body, &Vec3::zero());
+                let cols: Vec<(Vec3<T>, Vec<Vec3<T>>)> = (0..3)
+                    .map(|i| {
+                        let mut e = [0.0; 3];
+                        e[i] = 1.0;
+                        (Vec3::new(rot.0[0][i], rot.0[1][i], rot.0[2][i]), mb.point_jacobian(kin, l.body, &Vec3::cst(e)))
+                    })
+                    .collect();
+                for (c, t) in tau.iter_mut().enumerate() {
+                    let mut w = Vec3::zero();
+                    for (r, j) in &cols {
+                        w = w + r.cross(&(j[c] - o[c]));
+                    }
+                    *t += l.torque.dot(&w.scale(T::cst(0.5)));
+                }
+            }
+        }
+        for (c, f) in &self.generalized {
+            tau[*c] += *f;
+        }
+    }
+}
+
+/// OpenSim `PointToPointSpring` (Simbody `TwoPointLinearSpring`): tension
+/// `stiffness (d - rest_length)` along the line between the two points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointToPointSpring {
+    pub name: String,
+    pub body1: usize,
+    /// In the body frame of `body1`.
+    pub point1: [f64; 3],
+    pub body2: usize,
+    pub point2: [f64; 3],
+    pub stiffness: f64,
+    pub rest_length: f64,
+}
+
+impl PointToPointSpring {
+    /// Force on body 1 (ground frame; body 2 gets the opposite) and the two ground points.
+    /// OpenSim's record values 0-2 are this force.
+    pub fn force_on_body1<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> (Vec3<T>, Vec3<T>, Vec3<T>) {
+        let p1 = mb.point_position(kin, self.body1, &Vec3::cst(self.point1));
+        let p2 = mb.point_position(kin, self.body2, &Vec3::cst(self.point2));
+        let r = p2 - p1;
+        let d2 = r.dot(&r);
+        if d2.re() == 0.0 {
+            return (Vec3::zero(), p1, p2);
+        }
+        let d = d2.sqrt();
+        let tension = (d - self.rest_length) * self.stiffness;
+        (r.scale(tension / d), p1, p2)
+    }
+    pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
+        let (f, p1, p2) = self.force_on_body1(mb, kin);
+        let mut out = AppliedForces::none();
+        out.push_load(self.body1, p1, f, Vec3::zero());
+        out.push_load(self.body2, p2, -f, Vec3::zero());
+        out
+    }
+}
+
+/// OpenSim `PrescribedForce`: force, application point and torque as functions of time. A
+/// group of functions acts only when all three are given (as OpenSim). The frame is
+/// `frame` on `body`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrescribedForce {
+    pub name: String,
+    pub body: usize,
+    /// The frame the force acts in, in the body frame.
+    pub frame: Transform<f64>,
+    /// Point functions give ground coordinates (else frame coordinates).
+    pub point_is_global: bool,
+    /// Force and torque functions give ground components (else frame components).
+    pub force_is_global: bool,
+    pub force: Option<[Function1; 3]>,
+    pub point: Option<[Function1; 3]>,
+    pub torque: Option<[Function1; 3]>,
+}
+
+fn eval3<T: Real>(f: &[Function1; 3], t: T) -> Vec3<T> {
+    Vec3::new(f[0].value(t), f[1].value(t), f[2].value(t))
+}
+
+impl PrescribedForce {
+    /// Force, application point (ground) and torque (ground components) at time `t`; what is not
+    /// prescribed is zero (the point then is the frame origin).
+    pub fn values<T: Real>(&self, kin: &Kinematics<T>, t: T) -> (Vec3<T>, Vec3<T>, Vec3<T>) {
+        let pose = kin.pose[self.body].compose(&Transform::lift(&self.frame));
+        let to_ground = |v: Vec3<T>| if self.force_is_global { v } else { pose.rot.mul_vec(&v) };
+        let force = self.force.as_ref().map_or(Vec3::zero(), |f| to_ground(eval3(f, t)));
+        let torque = self.torque.as_ref().map_or(Vec3::zero(), |f| to_ground(eval3(f, t)));
+        let point = match &self.point {
+            None => pose.pos,
+            Some(f) if self.point_is_global => eval3(f, t),
+            Some(f) => pose.apply(&eval3(f, t)),
+        };
+        (force, point, torque)
+    }
+    pub fn apply<T: Real>(&self, kin: &Kinematics<T>, t: T) -> AppliedForces<T> {
+        let (force, point, torque) = self.values(kin, t);
+        let mut out = AppliedForces::none();
+        out.push_load(self.body, point, force, torque);
+        out
+    }
+}
+
+/// OpenSim `CoordinateLimitForce`, in SI units (the reader converts OpenSim's degrees):
+/// stiffness ramps in over `transition` beyond each limit (Simbody's quintic step), damping
+/// scales with the same ramps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoordinateLimitForce {
+    pub name: String,
+    pub coordinate: usize,
+    pub upper_limit: f64,
+    pub upper_stiffness: f64,
+    pub lower_limit: f64,
+    pub lower_stiffness: f64,
+    pub damping: f64,
+    pub transition: f64,
+}
+
+/// Simbody `Function::Step`: `y0` for `x <= x0`, `y1` for `x >= x1`, quintic
+/// `10 s^3 - 15 s^4 + 6 s^5` in between.
+fn step<T: Real>(y0: f64, y1: f64, x0: f64, x1: f64, x: T) -> T {
+    if x.re() <= x0 {
+        return T::cst(y0);
+    }
+    if x.re() >= x1 {
+        return T::cst(y1);
+    }
+    let s = (x - x0) / (x1 - x0);
+    let s3 = s * s * s;
+    s3 * (s * (s * 6.0 - 15.0) + 10.0) * (y1 - y0) + y0
+}
+
+impl CoordinateLimitForce {
+    /// The generalised force at `q`, `qd` (OpenSim `calcLimitForce`).
+    pub fn force<T: Real>(&self, q: T, qd: T) -> T {
+        let k_up = step(0.0, self.upper_stiffness, self.upper_limit, self.upper_limit + self.transition, q);
+        let k_low = step(self.lower_stiffness, 0.0, self.lower_limit - self.transition, self.lower_limit, q);
+        let f_up = -k_up * (q - self.upper_limit);
+        let f_low = k_low * (-q + self.lower_limit);
+        let ramp = |k: T, k_max: f64| if k_max == 0.0 { T::zero() } else { k / k_max };
+        let f_damp = -(ramp(k_up, self.upper_stiffness) + ramp(k_low, self.lower_stiffness)) * qd * self.damping;
+        f_up + f_low + f_damp
+    }
+    pub fn apply<T: Real>(&self, q: &[T], qd: &[T]) -> AppliedForces<T> {
+        AppliedForces { loads: vec![], generalized: vec![(self.coordinate, self.force(q[self.coordinate], qd[self.coordinate]))] }
+    }
+}
+
+/// OpenSim `CoordinateActuator`: generalised force `optimal_force * control`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoordinateActuator {
+    pub name: String,
+    pub coordinate: usize,
+    pub optimal_force: f64,
+    /// Control bounds (OpenSim `min_control`, `max_control`; infinite when not set).
+    pub control_range: [f64; 2],
+}
+
+/// OpenSim `PointActuator`: force `optimal_force * control` along the unit `direction`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointActuator {
+    pub name: String,
+    pub body: usize,
+    pub point: [f64; 3],
+    pub point_is_global: bool,
+    pub direction: [f64; 3],
+    pub force_is_global: bool,
+    pub optimal_force: f64,
+    pub control_range: [f64; 2],
+}
+
+/// OpenSim `TorqueActuator`: torque `optimal_force * control` about the unit `axis` on body A,
+/// the opposite on body B.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TorqueActuator {
+    pub name: String,
+    pub body_a: usize,
+    pub body_b: usize,
+    pub axis: [f64; 3],
+    /// The axis is in ground (else in body A's frame).
+    pub torque_is_global: bool,
+    pub optimal_force: f64,
+    pub control_range: [f64; 2],
+}
+
+/// OpenSim `SmoothSphereHalfSpaceForce` (Simbody's, Serrancoli et al. 2019): smoothed Hertz
+/// normal force with Hunt-Crossley dissipation and smoothed Stribeck friction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmoothSphereHalfSpaceForce {
+    pub name: String,
+    pub sphere_body: usize,
+    /// Sphere centre in its body frame.
+    pub sphere_location: [f64; 3],
+    pub radius: f64,
+    pub half_space_body: usize,
+    /// Half-space frame in its body frame; the solid is its +x side, its surface the x = 0 plane.
+    pub half_space_frame: Transform<f64>,
+    pub stiffness: f64,
+    pub dissipation: f64,
+    pub static_friction: f64,
+    pub dynamic_friction: f64,
+    pub viscous_friction: f64,
+    pub transition_velocity: f64,
+    pub constant_contact_force: f64,
+    pub hertz_smoothing: f64,
+    pub hunt_crossley_smoothing: f64,
+}
+
+impl SmoothSphereHalfSpaceForce {
+    /// Force on the half-space body at the contact point (ground frame; the sphere body gets
+    /// the opposite), and the contact point.
+    pub fn contact<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> (Vec3<T>, Vec3<T>) {
+        let centre = mb.point_position(kin, self.sphere_body, &Vec3::cst(self.sphere_location));
+        let hs = kin.pose[self.half_space_body].compose(&Transform::lift(&self.half_space_frame));
+        let normal = Vec3::new(hs.rot.0[0][0], hs.rot.0[1][0], hs.rot.0[2][0]);
+        let indentation = (centre - hs.pos).dot(&normal) + self.radius;
+        let contact = centre + normal.scale(T::cst(self.radius)) - normal.scale(indentation * 0.5);
+        let station = |b: usize| kin.pose[b].inverse().apply(&contact);
+        let v1 = mb.point_velocity(kin, self.sphere_body, &station(self.sphere_body));
+        let v2 = mb.point_velocity(kin, self.half_space_body, &station(self.half_space_body));
+        let v = v1 - v2;
+        let vn = v.dot(&normal);
+        let vt = v - normal.scale(vn);
+        let cf = self.constant_contact_force;
+        let k = 0.5 * self.stiffness.powf(2.0 / 3.0);
+        let fh_pos = ((indentation * indentation + cf).sqrt()).powf(1.5) * ((4.0 / 3.0) * k * (self.radius * k).sqrt());
+        let fh = fh_pos * ((indentation * self.hertz_smoothing).tanh() * 0.5 + 0.5);
+        let c = self.dissipation;
+        let fhc_pos = fh * (vn * (1.5 * c) + 1.0);
+        let fhc = fhc_pos * (((vn + 2.0 / (3.0 * c)) * self.hunt_crossley_smoothing).tanh() * 0.5 + 0.5);
+        let mut force = normal.scale(fhc);
+        let vslip = (vt.dot(&vt) + cf).sqrt();
+        let vrel = vslip / self.transition_velocity;
+        let sat = if vrel.re() < 1.0 { vrel } else { T::one() };
+        let mu = self.dynamic_friction;
+        let ff = fhc * (sat * ((vrel * vrel + 1.0).recip() * ((self.static_friction - mu) * 2.0) + mu) + vslip * self.viscous_friction);
+        force = force + vt.scale(ff / vslip);
+        (force, contact)
+    }
+    pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
+        let (f, p) = self.contact(mb, kin);
+        let mut out = AppliedForces::none();
+        out.push_load(self.sphere_body, p, -f, Vec3::zero());
+        out.push_load(self.half_space_body, p, f, Vec3::zero());
+        out
+    }
+}
+
+/// A force element of a model.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ForceElement {
+    PointToPointSpring(PointToPointSpring),
+    PrescribedForce(PrescribedForce),
+    CoordinateLimitForce(CoordinateLimitForce),
+    CoordinateActuator(CoordinateActuator),
+    PointActuator(PointActuator),
+    TorqueActuator(TorqueActuator),
+    SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce),
+}
+
+impl ForceElement {
+    pub fn name(&self) -> &str {
+        match self {
+            ForceElement::PointToPointSpring(f) => &f.name,
+            ForceElement::PrescribedForce(f) => &f.name,
+            ForceElement::CoordinateLimitForce(f) => &f.name,
+            ForceElement::CoordinateActuator(f) => &f.name,
+            ForceElement::PointActuator(f) => &f.name,
+            ForceElement::TorqueActuator(f) => &f.name,
+            ForceElement::SmoothSphereHalfSpaceForce(f) => &f.name,
+        }
+    }
+
+    /// True for elements driven by a control (OpenSim actuators other than muscles).
+    pub fn is_actuator(&self) -> bool {
+        matches!(self, ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_))
+    }
+
+    /// The element's effect at time `t` with `control` (ignored by passive elements). `kin`
+    /// must hold the velocities when the element depends on them (contact).
+    pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, q: &[T], qd: &[T], t: T, control: T) -> AppliedForces<T> {
+        match self {
+            ForceElement::PointToPointSpring(f) => f.apply(mb, kin),
+            ForceElement::PrescribedForce(f) => f.apply(kin, t),
+            ForceElement::CoordinateLimitForce(f) => f.apply(q, qd),
+            ForceElement::CoordinateActuator(a) => {
+                AppliedForces { loads: vec![], generalized: vec![(a.coordinate, control * a.optimal_force)] }
+            }
+            ForceElement::PointActuator(a) => {
+                let pose = kin.pose[a.body];
+                let n = (a.direction.iter().map(|v| v * v).sum::<f64>()).sqrt();
+                let dir = if n > 0.0 { a.direction.map(|v| v / n) } else { [0.0; 3] };
+                let mut f = Vec3::cst(dir).scale(control * a.optimal_force);
+                if !a.force_is_global {
+                    f = pose.rot.mul_vec(&f);
+                }
+                let p = if a.point_is_global { Vec3::cst(a.point) } else { pose.apply(&Vec3::cst(a.point)) };
+                let mut out = AppliedForces::none();
+                out.push_load(a.body, p, f, Vec3::zero());
+                out
+            }
+            ForceElement::TorqueActuator(a) => {
+                let n = (a.axis.iter().map(|v| v * v).sum::<f64>()).sqrt();
+                let axis = if n > 0.0 { a.axis.map(|v| v / n) } else { [0.0; 3] };
+                let mut tq = Vec3::cst(axis).scale(control * a.optimal_force);
+                if !a.torque_is_global {
+                    tq = kin.pose[a.body_a].rot.mul_vec(&tq);
+                }
+                let mut out = AppliedForces::none();
+                out.push_load(a.body_a, kin.pose[a.body_a].pos, Vec3::zero(), tq);
+                out.push_load(a.body_b, kin.pose[a.body_b].pos, Vec3::zero(), -tq);
+                out
+            }
+            ForceElement::SmoothSphereHalfSpaceForce(f) => f.apply(mb, kin),
+        }
+    }
+
+    /// Bodies and coordinates must exist.
+    pub fn validate(&self, mb: &Multibody) -> Result<(), String> {
+        let nb = mb.bodies.len();
+        let nq = mb.nq();
+        let (bodies, coords): (Vec<usize>, Vec<usize>) = match self {
+            ForceElement::PointToPointSpring(f) => (vec![f.body1, f.body2], vec![]),
+            ForceElement::PrescribedForce(f) => (vec![f.body], vec![]),
+            ForceElement::CoordinateLimitForce(f) => (vec![], vec![f.coordinate]),
+            ForceElement::CoordinateActuator(a) => (vec![], vec![a.coordinate]),
+            ForceElement::PointActuator(a) => (vec![a.body], vec![]),
+            ForceElement::TorqueActuator(a) => (vec![a.body_a, a.body_b], vec![]),
+            ForceElement::SmoothSphereHalfSpaceForce(f) => (vec![f.sphere_body, f.half_space_body], vec![]),
+        };
+        if let Some(b) = bodies.iter().find(|&&b| b >= nb) {
+            return Err(format!("force '{}': body index {b} does not exist ({nb} bodies)", self.name()));
+        }
+        if let Some(c) = coords.iter().find(|&&c| c >= nq) {
+            return Err(format!("force '{}': coordinate index {c} does not exist ({nq} coordinates)", self.name()));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn limit_force_steps() {
+        let f = CoordinateLimitForce {
+            name: "lim".into(),
+            coordinate: 0,
+            upper_limit: 1.0,
+            upper_stiffness: 10.0,
+            lower_limit: -1.0,
+            lower_stiffness: 20.0,
+            damping: 0.5,
+            transition: 0.1,
+        };
+        assert_eq!(f.force(0.0, 0.0), 0.0);
+        // Full stiffness beyond the transition.
+        assert!((f.force(1.2, 0.0) + 10.0 * 0.2).abs() < 1e-12);
+        assert!((f.force(-1.3, 0.0) - 20.0 * 0.3).abs() < 1e-12);
+        assert!((f.force(1.2, 2.0) - (-2.0 - 0.5 * 2.0)).abs() < 1e-12);
+        // Half way through the transition the step is 1/2.
+        assert!((f.force(1.05, 0.0) + 5.0 * 0.05).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,618 @@
+//! The `ForceSet`: muscles with their paths, springs, prescribed forces, coordinate limit
+//! forces, actuators and smooth contact; and the `ProbeSet`'s metabolics probes.
+//!
+//! - `DeGrooteFregly2016Muscle` becomes [`DeGrooteFregly2016`] directly.
+//! - `Millard2012EquilibriumMuscle` and `Thelen2003Muscle` are kept as their file properties
+//!   ([`MillardParams`], [`ThelenParams`]; `None` = absent, i.e. OpenSim's default) until the
+//!   muscle models of `cadence-model` take them.
+//! - Other forces become [`ForceElement`]s. OpenSim 3.x names bodies (`body1`, `body`,
+//!   `bodyA`); 4.x uses sockets (`socket_body1`, `socket_frame`, `socket_bodyA`), which may name
+//!   offset frames.
+//! - A force that is disabled (3.x `isDisabled`, 4.x `appliesForce` false) is read and marked.
+//! - Any other force type changes the dynamics and is listed in [`Report::unsupported`] (an error
+//!   with `ReadOptions::strict`).
+
+use super::functions::parse_function;
+use super::joints::MotionType;
+use super::paths::{read_path, PathContext};
+use super::report::{Note, Report};
+use super::xml::{set_objects, Xml, N};
+use super::Dialect;
+use crate::error::Error;
+use cadence_model::force::{
+    CoordinateActuator, CoordinateLimitForce, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
+    SmoothSphereHalfSpaceForce, TorqueActuator,
+};
+use cadence_model::function::Function1;
+use cadence_model::muscle::DeGrooteFregly2016;
+use cadence_model::path::GeometryPath;
+use cadence_model::spatial::{Transform, Vec3};
+
+/// A muscle as read: its path and its force model's parameters.
+#[derive(Clone, Debug)]
+pub struct OsimMuscle {
+    pub name: String,
+    /// OpenSim's type (`Millard2012EquilibriumMuscle`, ...).
+    pub opensim_type: String,
+    pub line: usize,
+    pub path: GeometryPath,
+    pub params: MuscleParams,
+    /// False when the file disables the force.
+    pub applies_force: bool,
+    /// `min_control`, `max_control` (OpenSim defaults 0 and 1 for muscles).
+    pub control_range: [f64; 2],
+}
+
+impl OsimMuscle {
+    pub fn max_isometric_force(&self) -> f64 {
+        match &self.params {
+            MuscleParams::DeGrooteFregly2016(m) => m.max_isometric_force,
+            MuscleParams::Millard2012(m) => m.max_isometric_force,
+            MuscleParams::Thelen2003(m) => m.max_isometric_force,
+        }
+    }
+    pub fn optimal_fiber_length(&self) -> f64 {
+        match &self.params {
+            MuscleParams::DeGrooteFregly2016(m) => m.optimal_fiber_length,
+            MuscleParams::Millard2012(m) => m.optimal_fiber_length,
+            MuscleParams::Thelen2003(m) => m.optimal_fiber_length,
+        }
+    }
+    pub fn tendon_slack_length(&self) -> f64 {
+        match &self.params {
+            MuscleParams::DeGrooteFregly2016(m) => m.tendon_slack_length,
+            MuscleParams::Millard2012(m) => m.tendon_slack_length,
+            MuscleParams::Thelen2003(m) => m.tendon_slack_length,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub enum MuscleParams {
+    DeGrooteFregly2016(DeGrooteFregly2016),
+    Millard2012(MillardParams),
+    Thelen2003(ThelenParams),
+}
+
+/// The properties of an OpenSim `Millard2012EquilibriumMuscle` as written in the file; `None`
+/// where the file leaves OpenSim's default.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MillardParams {
+    pub name: String,
+    pub max_isometric_force: f64,
+    pub optimal_fiber_length: f64,
+    pub tendon_slack_length: f64,
+    pub pennation_angle_at_optimal: f64,
+    pub max_contraction_velocity: Option<f64>,
+    pub fiber_damping: Option<f64>,
+    pub ignore_tendon_compliance: Option<bool>,
+    pub ignore_activation_dynamics: Option<bool>,
+    pub activation_time_constant: Option<f64>,
+    pub deactivation_time_constant: Option<f64>,
+    pub minimum_activation: Option<f64>,
+    pub maximum_pennation_angle: Option<f64>,
+    pub default_activation: Option<f64>,
+    pub default_fiber_length: Option<f64>,
+    /// min_norm_active_fiber_length, transition_norm_fiber_length, max_norm_active_fiber_length,
+    /// shallow_ascending_slope, minimum_value.
+    pub active_force_length: [Option<f64>; 5],
+    /// concentric_slope_at_vmax, concentric_slope_near_vmax, isometric_slope,
+    /// eccentric_slope_at_vmax, eccentric_slope_near_vmax,
+    /// max_eccentric_velocity_force_multiplier, concentric_curviness, eccentric_curviness.
+    pub force_velocity: [Option<f64>; 8],
+    /// strain_at_zero_force, strain_at_one_norm_force, stiffness_at_low_force,
+    /// stiffness_at_one_norm_force, curviness.
+    pub fiber_force_length: [Option<f64>; 5],
+    /// strain_at_one_norm_force, stiffness_at_one_norm_force, norm_force_at_toe_end, curviness.
+    pub tendon_force_length: [Option<f64>; 4],
+}
+
+pub const ACTIVE_FORCE_LENGTH_PROPS: [&str; 5] =
+    ["min_norm_active_fiber_length", "transition_norm_fiber_length", "max_norm_active_fiber_length", "shallow_ascending_slope", "minimum_value"];
+pub const FORCE_VELOCITY_PROPS: [&str; 8] = [
+    "concentric_slope_at_vmax",
+    "concentric_slope_near_vmax",
+    "isometric_slope",
+    "eccentric_slope_at_vmax",
+    "eccentric_slope_near_vmax",
+    "max_eccentric_velocity_force_multiplier",
+    "concentric_curviness",
+    "eccentric_curviness",
+];
+pub const FIBER_FORCE_LENGTH_PROPS: [&str; 5] =
+    ["strain_at_zero_force", "strain_at_one_norm_force", "stiffness_at_low_force", "stiffness_at_one_norm_force", "curviness"];
+pub const TENDON_FORCE_LENGTH_PROPS: [&str; 4] = ["strain_at_one_norm_force", "stiffness_at_one_norm_force", "norm_force_at_toe_end", "curviness"];
+
+/// The properties of an OpenSim `Thelen2003Muscle` as written in the file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ThelenParams {
+    pub name: String,
+    pub max_isometric_force: f64,
+    pub optimal_fiber_length: f64,
+    pub tendon_slack_length: f64,
+    pub pennation_angle_at_optimal: f64,
+    pub max_contraction_velocity: Option<f64>,
+    pub fmax_tendon_strain: Option<f64>,
+    pub fmax_muscle_strain: Option<f64>,
+    pub kshape_active: Option<f64>,
+    pub kshape_passive: Option<f64>,
+    pub af: Option<f64>,
+    pub flen: Option<f64>,
+    pub fv_linear_extrap_threshold: Option<f64>,
+    pub maximum_pennation_angle: Option<f64>,
+    pub activation_time_constant: Option<f64>,
+    pub deactivation_time_constant: Option<f64>,
+    pub minimum_activation: Option<f64>,
+    pub ignore_tendon_compliance: Option<bool>,
+    pub ignore_activation_dynamics: Option<bool>,
+    pub default_activation: Option<f64>,
+    pub default_fiber_length: Option<f64>,
+}
+
+/// A force element with where it came from.
+#[derive(Clone, Debug)]
+pub struct OsimForce {
+    pub element: ForceElement,
+    pub opensim_type: String,
+    pub line: usize,
+    pub applies_force: bool,
+}
+
+/// OpenSim's `Umberger2010MuscleMetabolicsProbe` parameters (computation not implemented yet);
+/// `None` = OpenSim's default.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Umberger2010Probe {
+    pub name: String,
+    pub line: usize,
+    pub enabled: Option<bool>,
+    pub probe_operation: Option<String>,
+    pub activation_maintenance_rate_on: Option<bool>,
+    pub shortening_rate_on: Option<bool>,
+    pub basal_rate_on: Option<bool>,
+    pub mechanical_work_rate_on: Option<bool>,
+    pub enforce_minimum_heat_rate_per_muscle: Option<bool>,
+    pub scaling_factor: Option<f64>,
+    pub aerobic_factor: Option<f64>,
+    pub basal_coefficient: Option<f64>,
+    pub basal_exponent: Option<f64>,
+    pub muscle_effort_scaling_factor: Option<f64>,
+    pub report_total_metabolics_only: Option<bool>,
+    pub muscles: Vec<UmbergerMuscle>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UmbergerMuscle {
+    /// The muscle's name.
+    pub name: String,
+    pub ratio_slow_twitch_fibers: Option<f64>,
+    pub use_provided_muscle_mass: Option<bool>,
+    pub provided_muscle_mass: Option<f64>,
+    pub specific_tension: Option<f64>,
+    pub density: Option<f64>,
+}
+
+/// What the ForceSet and ProbeSet hold.
+#[derive(Clone, Debug, Default)]
+pub struct Forces {
+    pub muscles: Vec<OsimMuscle>,
+    pub forces: Vec<OsimForce>,
+    pub probes: Vec<Umberger2010Probe>,
+}
+
+const MUSCLE_TYPES: [&str; 3] = ["Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFregly2016Muscle"];
+
+/// Read the ForceSet (and the ProbeSet).
+pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType], report: &mut Report) -> Result<Forces, Error> {
+    let x = ctx.x;
+    let mut out = Forces::default();
+    for node in Xml::child(ctx.model, "ForceSet").into_iter().flat_map(set_objects) {
+        let tag = node.tag_name().name();
+        let name = x.name(node)?.to_string();
+        if out.muscles.iter().any(|m| m.name == name) || out.forces.iter().any(|f| f.element.name() == name) {
+            return Err(x.err(node, format!("a force named '{name}' is defined twice")));
+        }
+        let applies_force = match ctx.dialect {
+            Dialect::V3 => !x.boolean(node, "isDisabled", false)?,
+            Dialect::V4 => x.boolean(node, "appliesForce", true)? && !x.boolean(node, "isDisabled", false)?,
+        };
+        if !applies_force {
+            report.warnings.push(Note { element: tag.into(), name: name.clone(), line: x.line(node), note: "disabled in the file; read but it applies no force".into() });
+        }
+        if MUSCLE_TYPES.contains(&tag) {
+            out.muscles.push(read_muscle(ctx, node, &name, applies_force, report)?);
+            continue;
+        }
+        let element = match tag {
+            "PointToPointSpring" => {
+                let (b1, o1) = ctx.frame(node, "body1", "socket_body1", report)?;
+                let (b2, o2) = ctx.frame(node, "body2", "socket_body2", report)?;
+                ForceElement::PointToPointSpring(PointToPointSpring {
+                    name: name.clone(),
+                    body1: b1,
+                    point1: o1.apply(&Vec3(x.fixed(node, "point1", Some([0.0; 3]))?)).0,
+                    body2: b2,
+                    point2: o2.apply(&Vec3(x.fixed(node, "point2", Some([0.0; 3]))?)).0,
+                    stiffness: finite_non_negative(x, node, "stiffness", Some(1.0))?,
+                    rest_length: finite_non_negative(x, node, "rest_length", Some(0.0))?,
+                })
+            }
+            "PrescribedForce" => {
+                let (body, frame) = ctx.frame(node, "body", "socket_frame", report)?;
+                ForceElement::PrescribedForce(PrescribedForce {
+                    name: name.clone(),
+                    body,
+                    frame,
+                    point_is_global: x.boolean(node, "pointIsGlobal", false)?,
+                    force_is_global: x.boolean(node, "forceIsGlobal", true)?,
+                    force: function_triple(x, node, "forceFunctions")?,
+                    point: function_triple(x, node, "pointFunctions")?,
+                    torque: function_triple(x, node, "torqueFunctions")?,
+                })
+            }
+            "CoordinateLimitForce" => {
+                let c = named_coordinate(ctx, node, "coordinate")?;
+                // OpenSim's properties are in degrees for rotational coordinates.
+                let w = if motion.get(c) == Some(&MotionType::Rotational) { std::f64::consts::PI / 180.0 } else { 1.0 };
+                ForceElement::CoordinateLimitForce(CoordinateLimitForce {
+                    name: name.clone(),
+                    coordinate: c,
+                    upper_limit: x.scalar(node, "upper_limit", Some(0.0))? * w,
+                    upper_stiffness: x.scalar(node, "upper_stiffness", Some(1.0))? / w,
+                    lower_limit: x.scalar(node, "lower_limit", Some(0.0))? * w,
+                    lower_stiffness: x.scalar(node, "lower_stiffness", Some(1.0))? / w,
+                    damping: x.scalar(node, "damping", Some(0.001))? / w,
+                    transition: finite_positive(x, node, "transition", Some(0.1))? * w,
+                })
+            }
+            "CoordinateActuator" => ForceElement::CoordinateActuator(CoordinateActuator {
+                name: name.clone(),
+                coordinate: named_coordinate(ctx, node, "coordinate")?,
+                optimal_force: x.scalar(node, "optimal_force", Some(1.0))?,
+                control_range: control_range(x, node, [f64::NEG_INFINITY, f64::INFINITY])?,
+            }),
+            "PointActuator" => {
+                let body_name = Xml::text(node, "body").filter(|s| !s.is_empty()).ok_or_else(|| x.err(node, "missing <body>"))?;
+                let body = ctx.body_index(node, &super::frames::BodyRef::Named(body_name.rsplit('/').next().unwrap_or(body_name).to_string()))?;
+                ForceElement::PointActuator(PointActuator {
+                    name: name.clone(),
+                    body,
+                    point: x.fixed(node, "point", Some([0.0; 3]))?,
+                    point_is_global: x.boolean(node, "point_is_global", false)?,
+                    direction: nonzero_direction(x, node, "direction", [1.0, 0.0, 0.0])?,
+                    force_is_global: x.boolean(node, "force_is_global", false)?,
+                    optimal_force: x.scalar(node, "optimal_force", Some(1.0))?,
+                    control_range: control_range(x, node, [f64::NEG_INFINITY, f64::INFINITY])?,
+                })
+            }
+            "TorqueActuator" => {
+                let (a, oa) = ctx.frame(node, "bodyA", "socket_bodyA", report)?;
+                let (b, _) = ctx.frame(node, "bodyB", "socket_bodyB", report)?;
+                let global = x.boolean(node, "torque_is_global", true)?;
+                let mut axis = nonzero_direction(x, node, "axis", [0.0, 0.0, 1.0])?;
+                if !global {
+                    axis = oa.rot.mul_vec(&Vec3(axis)).0;
+                }
+                ForceElement::TorqueActuator(TorqueActuator {
+                    name: name.clone(),
+                    body_a: a,
+                    body_b: b,
+                    axis,
+                    torque_is_global: global,
+                    optimal_force: x.scalar(node, "optimal_force", Some(1.0))?,
+                    control_range: control_range(x, node, [f64::NEG_INFINITY, f64::INFINITY])?,
+                })
+            }
+            "SmoothSphereHalfSpaceForce" => ForceElement::SmoothSphereHalfSpaceForce(smooth_contact(ctx, node, &name, report)?),
+            _ => {
+                report.unsupported.push(Note {
+                    element: tag.into(),
+                    name: name.clone(),
+                    line: x.line(node),
+                    note: "force type not supported: it is left out of the model".into(),
+                });
+                continue;
+            }
+        };
+        out.forces.push(OsimForce { element, opensim_type: tag.to_string(), line: x.line(node), applies_force });
+    }
+    for node in Xml::child(ctx.model, "ProbeSet").into_iter().flat_map(set_objects) {
+        let tag = node.tag_name().name();
+        if tag == "Umberger2010MuscleMetabolicsProbe" {
+            out.probes.push(read_umberger(x, node, &out.muscles, report)?);
+        } else {
+            report.ignored.push(Note {
+                element: tag.into(),
+                name: node.attribute("name").unwrap_or("").into(),
+                line: x.line(node),
+                note: "probe type not read (probes do not change the dynamics)".into(),
+            });
+        }
+    }
+    Ok(out)
+}
+
+fn finite_non_negative(x: &Xml, node: N, tag: &str, default: Option<f64>) -> Result<f64, Error> {
+    let v = x.scalar(node, tag, default)?;
+    if v < 0.0 {
+        let c = Xml::child(node, tag).expect("a value was read");
+        return Err(x.err_in(node, c, format!("must be >= 0, found {v}")));
+    }
+    Ok(v)
+}
+
+fn finite_positive(x: &Xml, node: N, tag: &str, default: Option<f64>) -> Result<f64, Error> {
+    let v = x.scalar(node, tag, default)?;
+    if v <= 0.0 {
+        return Err(match Xml::child(node, tag) {
+            Some(c) => x.err_in(node, c, format!("must be > 0, found {v}")),
+            None => x.err(node, format!("<{tag}> must be > 0, found {v}")),
+        });
+    }
+    Ok(v)
+}
+
+fn nonzero_direction(x: &Xml, node: N, tag: &str, default: [f64; 3]) -> Result<[f64; 3], Error> {
+    let v = x.fixed(node, tag, Some(default))?;
+    if v.iter().all(|c| *c == 0.0) {
+        return Err(match Xml::child(node, tag) {
+            Some(c) => x.err_in(node, c, "the direction is the zero vector"),
+            None => x.err(node, format!("missing <{tag}>")),
+        });
+    }
+    Ok(v)
+}
+
+fn control_range(x: &Xml, node: N, default: [f64; 2]) -> Result<[f64; 2], Error> {
+    let lo = match Xml::text(node, "min_control") {
+        Some(t) if t.eq_ignore_ascii_case("-inf") || t.eq_ignore_ascii_case("-infinity") => f64::NEG_INFINITY,
+        Some(_) => x.scalar(node, "min_control", None)?,
+        None => default[0],
+    };
+    let hi = match Xml::text(node, "max_control") {
+        Some(t) if t.eq_ignore_ascii_case("inf") || t.eq_ignore_ascii_case("infinity") => f64::INFINITY,
+        Some(_) => x.scalar(node, "max_control", None)?,
+        None => default[1],
+    };
+    if lo > hi {
+        return Err(x.err(node, format!("min_control {lo} exceeds max_control {hi}")));
+    }
+    Ok([lo, hi])
+}
+
+/// A coordinate named by a property (both dialects use the plain name here).
+fn named_coordinate(ctx: &PathContext, node: N, tag: &str) -> Result<usize, Error> {
+    let x = ctx.x;
+    let c = x.required(node, tag)?;
+    let text = c.text().unwrap_or("").trim();
+    let name = text.rsplit('/').next().unwrap_or(text);
+    ctx.mb.coordinate_index(name).ok_or_else(|| x.err_in(node, c, format!("no coordinate '{name}' in the model")))
+}
+
+/// The three functions of a `<FunctionSet name="...">` (or a `<tag>` property holding one);
+/// `None` unless all three are given (OpenSim applies the group only then).
+fn function_triple(x: &Xml, node: N, name: &str) -> Result<Option<[Function1; 3]>, Error> {
+    let set = Xml::elements(node).find(|c| (c.tag_name().name() == "FunctionSet" && c.attribute("name") == Some(name)) || c.tag_name().name() == name);
+    let Some(set) = set else { return Ok(None) };
+    let set = if set.tag_name().name() == name { Xml::child(set, "FunctionSet").unwrap_or(set) } else { set };
+    let funcs: Vec<N> = set_objects(set).collect();
+    match funcs.len() {
+        0 => Ok(None),
+        3 => Ok(Some([parse_function(x, funcs[0])?, parse_function(x, funcs[1])?, parse_function(x, funcs[2])?])),
+        n => Err(x.err_in(node, set, format!("expected 3 functions (x, y, z), found {n}"))),
+    }
+}
+
+fn opt_f64(x: &Xml, node: N, tag: &str) -> Result<Option<f64>, Error> {
+    match x.numbers(node, tag)? {
+        None => Ok(None),
+        Some(v) if v.len() == 1 => Ok(Some(v[0])),
+        Some(v) => {
+            let c = Xml::child(node, tag).expect("read above");
+            Err(x.err_in(node, c, format!("expected one number, found {}", v.len())))
+        }
+    }
+}
+
+fn opt_bool(x: &Xml, node: N, tag: &str) -> Result<Option<bool>, Error> {
+    if Xml::child(node, tag).is_none() {
+        return Ok(None);
+    }
+    x.boolean(node, tag, false).map(Some)
+}
+
+fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &str, applies_force: bool, report: &mut Report) -> Result<OsimMuscle, Error> {
+    let x = ctx.x;
+    let tag = node.tag_name().name();
+    let path = read_path(ctx, node, report)?;
+    // Architecture, with OpenSim's defaults (Muscle base class).
+    let fmax = finite_positive(x, node, "max_isometric_force", Some(1000.0))?;
+    let lopt = finite_positive(x, node, "optimal_fiber_length", Some(0.1))?;
+    let lts = finite_positive(x, node, "tendon_slack_length", Some(0.2))?;
+    let alpha = x.scalar(node, "pennation_angle_at_optimal", Some(0.0))?;
+    if !(0.0..std::f64::consts::FRAC_PI_2).contains(&alpha) {
+        let c = Xml::child(node, "pennation_angle_at_optimal").expect("a value was read");
+        return Err(x.err_in(node, c, format!("must be in [0, pi/2), found {alpha}")));
+    }
+    let params = match tag {
+        "DeGrooteFregly2016Muscle" => {
+            let mut m = DeGrooteFregly2016::new(name, fmax, lopt, lts, alpha);
+            if let Some(v) = opt_f64(x, node, "max_contraction_velocity")? {
+                m.max_contraction_velocity = v;
+            }
+            if let Some(v) = opt_f64(x, node, "tendon_strain_at_one_norm_force")? {
+                m.tendon_strain_at_one_norm_force = v;
+            }
+            if let Some(v) = opt_f64(x, node, "passive_fiber_strain_at_one_norm_force")? {
+                m.passive_fiber_strain_at_one_norm_force = v;
+            }
+            if let Some(v) = opt_f64(x, node, "active_force_width_scale")? {
+                m.active_force_width_scale = v;
+            }
+            if let Some(v) = opt_f64(x, node, "fiber_damping")? {
+                m.fiber_damping = v;
+            }
+            if let Some(v) = opt_bool(x, node, "ignore_tendon_compliance")? {
+                m.ignore_tendon_compliance = v;
+            }
+            if let Some(v) = opt_bool(x, node, "ignore_passive_fiber_force")? {
+                m.ignore_passive_fiber_force = v;
+            }
+            m.validate().map_err(|e| x.err(node, e))?;
+            MuscleParams::DeGrooteFregly2016(m)
+        }
+        "Millard2012EquilibriumMuscle" => {
+            let curve = |tag: &str, props: &[&str]| -> Result<Vec<Option<f64>>, Error> {
+                match Xml::child(node, tag) {
+                    None => Ok(vec![None; props.len()]),
+                    Some(c) => props.iter().map(|p| opt_f64(x, c, p)).collect(),
+                }
+            };
+            let afl = curve("ActiveForceLengthCurve", &ACTIVE_FORCE_LENGTH_PROPS)?;
+            let fv = curve("ForceVelocityCurve", &FORCE_VELOCITY_PROPS)?;
+            let ffl = curve("FiberForceLengthCurve", &FIBER_FORCE_LENGTH_PROPS)?;
+            let tfl = curve("TendonForceLengthCurve", &TENDON_FORCE_LENGTH_PROPS)?;
+            MuscleParams::Millard2012(MillardParams {
+                name: name.to_string(),
+                max_isometric_force: fmax,
+                optimal_fiber_length: lopt,
+                tendon_slack_length: lts,
+                pennation_angle_at_optimal: alpha,
+                max_contraction_velocity: opt_f64(x, node, "max_contraction_velocity")?,
+                fiber_damping: opt_f64(x, node, "fiber_damping")?,
+                ignore_tendon_compliance: opt_bool(x, node, "ignore_tendon_compliance")?,
+                ignore_activation_dynamics: opt_bool(x, node, "ignore_activation_dynamics")?,
+                activation_time_constant: opt_f64(x, node, "activation_time_constant")?,
+                deactivation_time_constant: opt_f64(x, node, "deactivation_time_constant")?,
+                minimum_activation: opt_f64(x, node, "minimum_activation")?,
+                maximum_pennation_angle: opt_f64(x, node, "maximum_pennation_angle")?,
+                default_activation: opt_f64(x, node, "default_activation")?,
+                default_fiber_length: opt_f64(x, node, "default_fiber_length")?,
+                active_force_length: afl.try_into().expect("5 properties"),
+                force_velocity: fv.try_into().expect("8 properties"),
+                fiber_force_length: ffl.try_into().expect("5 properties"),
+                tendon_force_length: tfl.try_into().expect("4 properties"),
+            })
+        }
+        _ => {
+            // Thelen2003Muscle; OpenSim 3 spelled the activation time constants activation1/2
+            // in older files (still "activation_time_constant" in 3.x and 4.x).
+            MuscleParams::Thelen2003(ThelenParams {
+                name: name.to_string(),
+                max_isometric_force: fmax,
+                optimal_fiber_length: lopt,
+                tendon_slack_length: lts,
+                pennation_angle_at_optimal: alpha,
+                max_contraction_velocity: opt_f64(x, node, "max_contraction_velocity")?,
+                fmax_tendon_strain: opt_f64(x, node, "FmaxTendonStrain")?,
+                fmax_muscle_strain: opt_f64(x, node, "FmaxMuscleStrain")?,
+                kshape_active: opt_f64(x, node, "KshapeActive")?,
+                kshape_passive: opt_f64(x, node, "KshapePassive")?,
+                af: opt_f64(x, node, "Af")?,
+                flen: opt_f64(x, node, "Flen")?,
+                fv_linear_extrap_threshold: opt_f64(x, node, "fv_linear_extrap_threshold")?,
+                maximum_pennation_angle: opt_f64(x, node, "maximum_pennation_angle")?,
+                activation_time_constant: opt_f64(x, node, "activation_time_constant")?,
+                deactivation_time_constant: opt_f64(x, node, "deactivation_time_constant")?,
+                minimum_activation: opt_f64(x, node, "minimum_activation")?,
+                ignore_tendon_compliance: opt_bool(x, node, "ignore_tendon_compliance")?,
+                ignore_activation_dynamics: opt_bool(x, node, "ignore_activation_dynamics")?,
+                default_activation: opt_f64(x, node, "default_activation")?,
+                default_fiber_length: opt_f64(x, node, "default_fiber_length")?,
+            })
+        }
+    };
+    Ok(OsimMuscle {
+        name: name.to_string(),
+        opensim_type: tag.to_string(),
+        line: x.line(node),
+        path,
+        params,
+        applies_force,
+        control_range: control_range(x, node, [0.0, 1.0])?,
+    })
+}
+
+/// A `SmoothSphereHalfSpaceForce` and the `ContactSphere` / `ContactHalfSpace` its sockets name.
+fn smooth_contact<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &str, report: &mut Report) -> Result<SmoothSphereHalfSpaceForce, Error> {
+    let x = ctx.x;
+    let geometry = |socket: &str, expected: &str| -> Result<N<'b, 'i>, Error> {
+        let s = x.required(node, socket)?;
+        let path = s.text().unwrap_or("").trim();
+        let gname = path.rsplit('/').next().unwrap_or(path);
+        let found = ctx
+            .model
+            .descendants()
+            .find(|d| d.is_element() && d.tag_name().name() == expected && d.attribute("name") == Some(gname));
+        found.ok_or_else(|| x.err_in(node, s, format!("no {expected} named '{gname}' in the model")))
+    };
+    let sphere = geometry("socket_sphere", "ContactSphere")?;
+    let half = geometry("socket_half_space", "ContactHalfSpace")?;
+    let (sb, so) = ctx.frame(sphere, "body_name", "socket_frame", report)?;
+    let (hb, ho) = ctx.frame(half, "body_name", "socket_frame", report)?;
+    let sloc = x.fixed(sphere, "location", Some([0.0; 3]))?;
+    let hs = Transform::from_xyz(x.fixed(half, "location", Some([0.0; 3]))?, x.fixed(half, "orientation", Some([0.0; 3]))?);
+    let dissipation = x.scalar(node, "dissipation", Some(0.0))?;
+    if dissipation <= 0.0 {
+        let note = "dissipation <= 0: the Hunt-Crossley smoothing divides by it (OpenSim gives non-finite forces)";
+        report.warnings.push(Note { element: "SmoothSphereHalfSpaceForce".into(), name: name.into(), line: x.line(node), note: note.into() });
+    }
+    Ok(SmoothSphereHalfSpaceForce {
+        name: name.to_string(),
+        sphere_body: sb,
+        sphere_location: so.apply(&Vec3(sloc)).0,
+        radius: finite_positive(x, sphere, "radius", None)?,
+        half_space_body: hb,
+        half_space_frame: ho.compose(&hs),
+        stiffness: x.scalar(node, "stiffness", Some(1.0))?,
+        dissipation,
+        static_friction: x.scalar(node, "static_friction", Some(0.0))?,
+        dynamic_friction: x.scalar(node, "dynamic_friction", Some(0.0))?,
+        viscous_friction: x.scalar(node, "viscous_friction", Some(0.0))?,
+        transition_velocity: finite_positive(x, node, "transition_velocity", Some(0.01))?,
+        constant_contact_force: finite_positive(x, node, "constant_contact_force", Some(1e-5))?,
+        hertz_smoothing: x.scalar(node, "hertz_smoothing", Some(300.0))?,
+        hunt_crossley_smoothing: x.scalar(node, "hunt_crossley_smoothing", Some(50.0))?,
+    })
+}
+
+fn read_umberger(x: &Xml, node: N, muscles: &[OsimMuscle], report: &mut Report) -> Result<Umberger2010Probe, Error> {
+    let mut p = Umberger2010Probe {
+        name: node.attribute("name").unwrap_or("").to_string(),
+        line: x.line(node),
+        enabled: opt_bool(x, node, "enabled")?,
+        probe_operation: Xml::text(node, "probe_operation").map(str::to_string),
+        activation_maintenance_rate_on: opt_bool(x, node, "activation_maintenance_rate_on")?,
+        shortening_rate_on: opt_bool(x, node, "shortening_rate_on")?,
+        basal_rate_on: opt_bool(x, node, "basal_rate_on")?,
+        mechanical_work_rate_on: opt_bool(x, node, "mechanical_work_rate_on")?,
+        enforce_minimum_heat_rate_per_muscle: opt_bool(x, node, "enforce_minimum_heat_rate_per_muscle")?,
+        scaling_factor: opt_f64(x, node, "scaling_factor")?,
+        aerobic_factor: opt_f64(x, node, "aerobic_factor")?,
+        basal_coefficient: opt_f64(x, node, "basal_coefficient")?,
+        basal_exponent: opt_f64(x, node, "basal_exponent")?,
+        muscle_effort_scaling_factor: opt_f64(x, node, "muscle_effort_scaling_factor")?,
+        report_total_metabolics_only: opt_bool(x, node, "report_total_metabolics_only")?,
+        muscles: vec![],
+    };
+    let set = Xml::elements(node).find(|c| c.tag_name().name().ends_with("MetabolicMuscleParameterSet"));
+    for m in set.into_iter().flat_map(set_objects) {
+        let name = x.name(m)?.to_string();
+        if !muscles.iter().any(|mu| mu.name == name) {
+            report.warnings.push(Note {
+                element: m.tag_name().name().into(),
+                name: name.clone(),
+                line: x.line(m),
+                note: "no muscle of this name in the ForceSet (OpenSim ignores the entry)".into(),
+            });
+        }
+        p.muscles.push(UmbergerMuscle {
+            name,
+            ratio_slow_twitch_fibers: opt_f64(x, m, "ratio_slow_twitch_fibers")?,
+            use_provided_muscle_mass: opt_bool(x, m, "use_provided_muscle_mass")?,
+            provided_muscle_mass: opt_f64(x, m, "provided_muscle_mass")?,
+            specific_tension: opt_f64(x, m, "specific_tension")?,
+            density: opt_f64(x, m, "density")?,
+        });
+    }
+    Ok(p)
+}
