@@ -23,6 +23,8 @@ Written to crates/cadence-osim/tests/fixtures/<model>_paths.csv:
   ma_fd     -dL/dq by central differences of getLength (h = 1e-7), same coordinates
   spring    PointToPointSpring::getRecordValues, 12 values (index 0..11)
   prescribed PrescribedForce::getRecordValues (index 0..)
+  fd_passive forward-dynamics accelerations at zero speeds with every muscle disabled, so that
+            only gravity and the other forces (Park: springs, crank torque) act (name = coordinate)
 
 Run from the repository root:  python3 tools/reference/osim_paths_reference.py
 """
@@ -134,8 +136,23 @@ def reference(stem, path, seed, n_random):
     springs = [s for s in springs if s is not None]
     prescribed = [osim.PrescribedForce.safeDownCast(forces.get(i)) for i in range(forces.getSize())]
     prescribed = [p for p in prescribed if p is not None]
+    # The same model without muscles, for the accelerations the other forces produce.
+    passive = osim.Model(path)
+    passive.updProbeSet().clearAndDestroy()
+    passive.updControllerSet().clearAndDestroy()
+    passive.updConstraintSet().clearAndDestroy()
+    for i in range(passive.getMuscles().getSize()):
+        passive.getMuscles().get(i).set_appliesForce(False)
+    passive.finalizeConnections()
+    pstate = passive.initSystem()
+    pcoords = coordinates(passive)
     rows = []
     for k, (t, q) in enumerate(samples):
+        set_q(passive, pstate, pcoords, q, t)
+        pstate.setU(osim.Vector(pstate.getNU(), 0.0))
+        passive.realizeAcceleration(pstate)
+        for c in pcoords:
+            rows.append((k, "fd_passive", c.getName(), "", c.getAccelerationValue(pstate)))
         set_q(model, state, coords, q, t)
         rows.append((k, "time", "", "", t))
         for n, v in zip(names, q):

@@ -3,7 +3,9 @@
 //! shared by every thread of a solve.
 
 use crate::activation::ActivationDynamics;
+use crate::constraint::{CoordinateCoupler, WeldConstraint};
 use crate::crank::CrankLoad;
+use crate::force::ForceElement;
 use crate::multibody::{Multibody, PointConstraint};
 use crate::muscle::millard::Millard2012Equilibrium;
 use crate::muscle::thelen::Thelen2003;
@@ -99,6 +101,12 @@ pub struct Model {
     pub muscles: Vec<Muscle>,
     pub constraints: Vec<PointConstraint>,
     pub crank: Option<Crank>,
+    /// Springs, prescribed forces, limit forces, contact, and actuators (which take a control).
+    pub forces: Vec<ForceElement>,
+    /// `q[dependent] = f(q[independent])` constraints (OpenSim CoordinateCouplerConstraint).
+    pub coordinate_couplers: Vec<CoordinateCoupler>,
+    /// Frames held together (OpenSim WeldConstraint).
+    pub welds: Vec<WeldConstraint>,
 }
 
 impl Model {
@@ -126,6 +134,15 @@ impl Model {
             if c.coordinate >= self.multibody.nq() {
                 return Err(format!("crank coordinate index {} does not exist", c.coordinate));
             }
+        }
+        for f in &self.forces {
+            f.validate(&self.multibody)?;
+        }
+        for c in &self.coordinate_couplers {
+            c.validate(&self.multibody)?;
+        }
+        for w in &self.welds {
+            w.validate(&self.multibody)?;
         }
         Ok(())
     }

@@ -416,6 +416,9 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
         muscles,
         constraints,
         crank: Some(Crank { coordinate: 0, load }),
+        forces: vec![],
+        coordinate_couplers: vec![],
+        welds: vec![],
     };
     model.validate()?;
     let layout = BikeRiderLayout {

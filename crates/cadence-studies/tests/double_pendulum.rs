@@ -36,7 +36,16 @@ fn swing_up_matches_moco() {
         vec![joints::coord("q2", Motion::Rotation, [-2.0 * PI, 2.0 * PI], 0.0)],
     )
     .unwrap();
-    let model = Arc::new(Model { name: "double pendulum".into(), multibody: mb, muscles: vec![], constraints: vec![], crank: None });
+    let model = Arc::new(Model {
+        name: "double pendulum".into(),
+        multibody: mb,
+        muscles: vec![],
+        constraints: vec![],
+        crank: None,
+        forces: vec![],
+        coordinate_couplers: vec![],
+        welds: vec![],
+    });
     let acts = (0..2)
         .map(|c| CoordinateActuator { name: format!("tau{}", c + 1), coordinate: c, optimal_force: 1.0, control_bounds: [-100.0, 100.0] })
         .collect();

@@ -23,7 +23,12 @@ use cadence_model::force::{
     CoordinateActuator, CoordinateLimitForce, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
     SmoothSphereHalfSpaceForce, TorqueActuator,
 };
+use cadence_model::activation::{ActivationDynamics, DEFAULT_ACTIVATION_TIME_CONSTANT, DEFAULT_DEACTIVATION_TIME_CONSTANT, DEFAULT_TANH_SMOOTHING};
 use cadence_model::function::Function1;
+use cadence_model::model::{Muscle, MuscleModel};
+use cadence_model::muscle::curves::{ActiveForceLengthCurve, FiberForceLengthCurve, ForceVelocityCurve, TendonForceLengthCurve};
+use cadence_model::muscle::millard::{Millard2012Equilibrium, Millard2012EquilibriumParams};
+use cadence_model::muscle::thelen::Thelen2003;
 use cadence_model::muscle::DeGrooteFregly2016;
 use cadence_model::path::GeometryPath;
 use cadence_model::spatial::{Transform, Vec3};
@@ -41,9 +46,34 @@ pub struct OsimMuscle {
     pub applies_force: bool,
     /// `min_control`, `max_control` (OpenSim defaults 0 and 1 for muscles).
     pub control_range: [f64; 2],
+    /// DeGrooteFregly2016Muscle's activation and deactivation time constants (s).
+    pub degroote_time_constants: [f64; 2],
 }
 
 impl OsimMuscle {
+    /// The muscle with the force model of `cadence_model` that OpenSim's type names, its
+    /// properties (OpenSim 4.6 defaults where the file has none) and its activation dynamics.
+    pub fn to_muscle(&self) -> Result<Muscle, String> {
+        let (model, activation) = match &self.params {
+            MuscleParams::DeGrooteFregly2016(m) => {
+                let [ta, td] = self.degroote_time_constants;
+                (MuscleModel::DeGrooteFregly2016(m.clone()), ActivationDynamics::DeGroote2016 { tau_act: ta, tau_deact: td, smoothing: DEFAULT_TANH_SMOOTHING })
+            }
+            MuscleParams::Millard2012(p) => {
+                let m = Millard2012Equilibrium::from_params(p.to_params())?;
+                let act = m.activation_dynamics();
+                (MuscleModel::Millard2012(Box::new(m)), act)
+            }
+            MuscleParams::Thelen2003(p) => {
+                let m = p.to_thelen();
+                m.validate()?;
+                let act = m.activation_dynamics();
+                (MuscleModel::Thelen2003(m), act)
+            }
+        };
+        Ok(Muscle { name: self.name.clone(), path: self.path.clone(), model, activation })
+    }
+
     pub fn max_isometric_force(&self) -> f64 {
         match &self.params {
             MuscleParams::DeGrooteFregly2016(m) => m.max_isometric_force,
@@ -147,6 +177,88 @@ pub struct ThelenParams {
     pub ignore_activation_dynamics: Option<bool>,
     pub default_activation: Option<f64>,
     pub default_fiber_length: Option<f64>,
+}
+
+impl MillardParams {
+    /// `cadence_model`'s properties, with OpenSim 4.6's defaults for what the file leaves out.
+    pub fn to_params(&self) -> Millard2012EquilibriumParams {
+        let mut p = Millard2012EquilibriumParams::new(&self.name, self.max_isometric_force, self.optimal_fiber_length, self.tendon_slack_length, self.pennation_angle_at_optimal);
+        let set = |dst: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *dst = v;
+            }
+        };
+        set(&mut p.max_contraction_velocity, self.max_contraction_velocity);
+        set(&mut p.fiber_damping, self.fiber_damping);
+        if let Some(v) = self.ignore_tendon_compliance {
+            p.ignore_tendon_compliance = v;
+        }
+        set(&mut p.activation_time_constant, self.activation_time_constant);
+        set(&mut p.deactivation_time_constant, self.deactivation_time_constant);
+        set(&mut p.minimum_activation, self.minimum_activation);
+        set(&mut p.maximum_pennation_angle, self.maximum_pennation_angle);
+        set(&mut p.default_activation, self.default_activation);
+        set(&mut p.default_fiber_length, self.default_fiber_length);
+        let a = &self.active_force_length;
+        let c: &mut ActiveForceLengthCurve = &mut p.active_force_length_curve;
+        set(&mut c.min_norm_active_fiber_length, a[0]);
+        set(&mut c.transition_norm_fiber_length, a[1]);
+        set(&mut c.max_norm_active_fiber_length, a[2]);
+        set(&mut c.shallow_ascending_slope, a[3]);
+        set(&mut c.minimum_value, a[4]);
+        let f = &self.force_velocity;
+        let c: &mut ForceVelocityCurve = &mut p.force_velocity_curve;
+        set(&mut c.concentric_slope_at_vmax, f[0]);
+        set(&mut c.concentric_slope_near_vmax, f[1]);
+        set(&mut c.isometric_slope, f[2]);
+        set(&mut c.eccentric_slope_at_vmax, f[3]);
+        set(&mut c.eccentric_slope_near_vmax, f[4]);
+        set(&mut c.max_eccentric_velocity_force_multiplier, f[5]);
+        set(&mut c.concentric_curviness, f[6]);
+        set(&mut c.eccentric_curviness, f[7]);
+        let g = &self.fiber_force_length;
+        let c: &mut FiberForceLengthCurve = &mut p.fiber_force_length_curve;
+        set(&mut c.strain_at_zero_force, g[0]);
+        set(&mut c.strain_at_one_norm_force, g[1]);
+        c.stiffness_at_low_force = g[2].or(c.stiffness_at_low_force);
+        c.stiffness_at_one_norm_force = g[3].or(c.stiffness_at_one_norm_force);
+        c.curviness = g[4].or(c.curviness);
+        let t = &self.tendon_force_length;
+        let c: &mut TendonForceLengthCurve = &mut p.tendon_force_length_curve;
+        set(&mut c.strain_at_one_norm_force, t[0]);
+        c.stiffness_at_one_norm_force = t[1].or(c.stiffness_at_one_norm_force);
+        c.norm_force_at_toe_end = t[2].or(c.norm_force_at_toe_end);
+        c.curviness = t[3].or(c.curviness);
+        p
+    }
+}
+
+impl ThelenParams {
+    /// `cadence_model`'s Thelen2003, with OpenSim 4.6's defaults for what the file leaves out.
+    pub fn to_thelen(&self) -> Thelen2003 {
+        let mut m = Thelen2003::new(&self.name, self.max_isometric_force, self.optimal_fiber_length, self.tendon_slack_length, self.pennation_angle_at_optimal);
+        let set = |dst: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *dst = v;
+            }
+        };
+        set(&mut m.max_contraction_velocity, self.max_contraction_velocity);
+        set(&mut m.fmax_tendon_strain, self.fmax_tendon_strain);
+        set(&mut m.fmax_muscle_strain, self.fmax_muscle_strain);
+        set(&mut m.kshape_active, self.kshape_active);
+        set(&mut m.kshape_passive, self.kshape_passive);
+        set(&mut m.af, self.af);
+        set(&mut m.flen, self.flen);
+        set(&mut m.fv_linear_extrap_threshold, self.fv_linear_extrap_threshold);
+        set(&mut m.maximum_pennation_angle, self.maximum_pennation_angle);
+        set(&mut m.activation_time_constant, self.activation_time_constant);
+        set(&mut m.deactivation_time_constant, self.deactivation_time_constant);
+        set(&mut m.minimum_activation, self.minimum_activation);
+        if let Some(v) = self.ignore_tendon_compliance {
+            m.ignore_tendon_compliance = v;
+        }
+        m
+    }
 }
 
 /// A force element with where it came from.
@@ -521,6 +633,10 @@ fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &st
             })
         }
     };
+    let degroote_time_constants = [
+        finite_positive(x, node, "activation_time_constant", Some(DEFAULT_ACTIVATION_TIME_CONSTANT))?,
+        finite_positive(x, node, "deactivation_time_constant", Some(DEFAULT_DEACTIVATION_TIME_CONSTANT))?,
+    ];
     Ok(OsimMuscle {
         name: name.to_string(),
         opensim_type: tag.to_string(),
@@ -529,6 +645,7 @@ fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &st
         params,
         applies_force,
         control_range: control_range(x, node, [0.0, 1.0])?,
+        degroote_time_constants,
     })
 }
 

@@ -323,6 +323,39 @@ fn note_model_elements(x: &Xml, model: N, report: &mut Report) {
     }
 }
 
+impl OsimModel {
+    /// The model as `cadence_model` represents it: the multibody tree, the muscles (each with
+    /// its own force model, see [`OsimMuscle::to_muscle`]), the other forces, point and weld
+    /// constraints and coordinate couplers. Disabled forces and constraints are left out; what
+    /// the reader could not represent is in [`OsimModel::report`].
+    pub fn to_model(&self) -> Result<cadence_model::model::Model, Error> {
+        let err = |m: String| Error::new(&self.file, None, None, m);
+        let mut muscles = vec![];
+        for m in self.muscles.iter().filter(|m| m.applies_force) {
+            muscles.push(m.to_muscle().map_err(|e| Error::new(&self.file, Some(m.line), Some(format!("<{} name=\"{}\">", m.opensim_type, m.name)), e))?);
+        }
+        let mut model = cadence_model::model::Model {
+            name: self.name.clone(),
+            multibody: self.multibody.clone(),
+            muscles,
+            constraints: vec![],
+            crank: None,
+            forces: self.forces.iter().filter(|f| f.applies_force).map(|f| f.element.clone()).collect(),
+            coordinate_couplers: vec![],
+            welds: vec![],
+        };
+        for c in self.constraints.iter().filter(|c| c.enforced) {
+            match &c.kind {
+                ConstraintKind::Point(p) => model.constraints.push(p.clone()),
+                ConstraintKind::Weld(w) => model.welds.push(w.clone()),
+                ConstraintKind::CoordinateCoupler(k) => model.coordinate_couplers.push(k.clone()),
+            }
+        }
+        model.validate().map_err(err)?;
+        Ok(model)
+    }
+}
+
 /// Coordinate values (and speeds, if the table has them) taken from a table by name.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoordinateTrajectories {
