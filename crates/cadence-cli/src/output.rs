@@ -118,6 +118,9 @@ pub struct Summary {
     pub warnings: Vec<String>,
     pub last_evaluation_error: Option<String>,
     pub files: BTreeMap<String, String>,
+    /// Set when the full mesh started from a coarser solve (`mesh.warm_start_nodes`);
+    /// `solve_time_s` and `iterations` above are the full mesh's alone.
+    pub warm_start: Option<WarmStartInfo>,
 }
 
 pub struct RunInfo<'a> {
@@ -127,6 +130,16 @@ pub struct RunInfo<'a> {
     pub nodes: usize,
     pub build_time_s: f64,
     pub cores: usize,
+    pub warm_start: Option<WarmStartInfo>,
+}
+
+/// The coarse solve of a mesh continuation.
+#[derive(Clone, Debug, Serialize)]
+pub struct WarmStartInfo {
+    pub nodes: usize,
+    pub status: String,
+    pub iterations: usize,
+    pub solve_time_s: f64,
 }
 
 pub fn summary(sol: &OcpSolution, outs: &CyclingOutputs, info: &RunInfo, files: &[(String, PathBuf)]) -> Summary {
@@ -157,6 +170,7 @@ pub fn summary(sol: &OcpSolution, outs: &CyclingOutputs, info: &RunInfo, files: 
         warnings: sol.nlp.warnings.clone(),
         last_evaluation_error: sol.nlp.last_eval_error.clone(),
         files: files.iter().map(|(k, p)| (k.clone(), p.display().to_string())).collect(),
+        warm_start: info.warm_start.clone(),
     }
 }
 

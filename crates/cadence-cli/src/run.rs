@@ -31,6 +31,7 @@ pub fn describe_task(study: &Study) -> String {
     let t = &study.task;
     let load = match &t.load {
         LoadSpec::ConstantPower { power_w, .. } => format!("constant-power load {power_w} W"),
+        LoadSpec::Isokinetic => "isokinetic ergometer".to_string(),
         LoadSpec::Road { total_mass_kg, gear_ratio, grade, .. } => {
             format!("road load ({total_mass_kg} kg, gear ratio {gear_ratio}, grade {grade})")
         }
@@ -117,6 +118,42 @@ pub fn run(study_path: &Path, out_override: Option<&Path>) -> ExitCode {
         format!("{:?}", s.solver.hessian).to_lowercase(),
         cores()
     );
+    let mut tr = tr;
+    let mut warm_start = None;
+    if let Some(w) = s.mesh.warm_start_nodes {
+        // Mesh continuation: a coarse solve from the built-in guess seeds the full mesh.
+        let coarse = match transcribe(&cp.problem, s.mesh.scheme, w, &cp.guess) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("error: {}: the coarse mesh cannot be set up: {e}", study_path.display());
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+        };
+        println!();
+        println!("Warm start: {w} nodes");
+        println!("{}", progress_header());
+        let csol = coarse.solve(&s.solver, &mut |it: &Iteration| {
+            println!("{}", progress_line(it));
+            let _ = std::io::stdout().flush();
+            true
+        });
+        println!("  warm start {} after {} iterations, {:.2} s", status_name(&csol.status), csol.iterations, csol.timing.total_s);
+        tr = match transcribe(&cp.problem, s.mesh.scheme, s.mesh.nodes, &csol.trajectory) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("error: {}: the problem cannot be set up: {e}", study_path.display());
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+        };
+        warm_start = Some(output::WarmStartInfo {
+            nodes: w,
+            status: status_name(&csol.status),
+            iterations: csol.iterations,
+            solve_time_s: csol.timing.total_s,
+        });
+        println!();
+        println!("Full mesh: {} nodes", s.mesh.nodes);
+    }
     println!();
     println!("{}", progress_header());
     let mut log: Vec<Iteration> = vec![];
@@ -157,6 +194,7 @@ pub fn run(study_path: &Path, out_override: Option<&Path>) -> ExitCode {
         nodes: s.mesh.nodes,
         build_time_s,
         cores: cores(),
+        warm_start: warm_start.clone(),
     };
     let files: Vec<(String, PathBuf)> = match output::write_all(&out_dir, &sol, &outs, &log, &info) {
         Ok(f) => f,

@@ -56,11 +56,14 @@ pub struct MeshSpec {
     /// Mesh points (Hermite-Simpson adds a midpoint between each pair).
     pub nodes: usize,
     pub scheme: Scheme,
+    /// Mesh continuation: first solve on this many nodes from the built-in guess, then start the
+    /// full mesh from that solution. Unset: solve the full mesh directly.
+    pub warm_start_nodes: Option<usize>,
 }
 
 impl Default for MeshSpec {
     fn default() -> Self {
-        MeshSpec { nodes: 50, scheme: Scheme::Trapezoidal }
+        MeshSpec { nodes: 50, scheme: Scheme::Trapezoidal, warm_start_nodes: None }
     }
 }
 
@@ -307,6 +310,14 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
             format!("mesh.nodes = {nodes} is out of range: expected an integer in [{NODES_MIN}, {NODES_MAX}]"),
         ));
     }
+    if let Some(w) = study.mesh.warm_start_nodes {
+        if !(NODES_MIN..nodes).contains(&w) {
+            return Err((
+                "mesh.warm_start_nodes".into(),
+                format!("mesh.warm_start_nodes = {w} is out of range: expected an integer in [{NODES_MIN}, {}] (below mesh.nodes)", nodes - 1),
+            ));
+        }
+    }
     // SolverOptions::problems() says "<key> must be ...".
     if let Some(p) = study.solver.problems().into_iter().next() {
         let key = format!("solver.{}", p.split_whitespace().next().unwrap_or(""));
@@ -347,6 +358,7 @@ fn validate_load(load: &LoadSpec) -> Result<(), (String, String)> {
             check_range("task.load.power_w", *power_w, 0.0, 3000.0)?;
             check_range("task.load.inertia_kg_m2", *inertia_kg_m2, 0.0, 1000.0)?;
         }
+        LoadSpec::Isokinetic => {}
         LoadSpec::Road { total_mass_kg, gear_ratio, wheel_radius_m, crr, cda_m2, grade } => {
             check_range("task.load.total_mass_kg", *total_mass_kg, 20.0, 300.0)?;
             check_range("task.load.gear_ratio", *gear_ratio, 0.5, 8.0)?;

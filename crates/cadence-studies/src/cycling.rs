@@ -4,7 +4,7 @@
 //! crank power, joint angles, muscle forces).
 
 use crate::bike_rider::{self, BikeRiderLayout, BikeRiderParams};
-use crate::formulation::{self, ImplicitOptions, VariableLayout};
+use crate::formulation::{self, CoordinateActuator, ImplicitOptions, VariableLayout};
 use cadence_model::ad::{self, VectorFn};
 use cadence_model::crank::CrankLoad;
 use cadence_model::model::Model;
@@ -64,6 +64,9 @@ pub enum LoadSpec {
         #[serde(default)]
         grade: f64,
     },
+    /// Isokinetic ergometer: a motor holds the crank at the task's cadence and absorbs whatever
+    /// torque the rider applies; the work is set by `task.average_power_w`.
+    Isokinetic,
     /// Torque table versus crank angle (degrees) or time (s).
     Table {
         variable: TableOf,
@@ -97,6 +100,8 @@ impl LoadSpec {
             LoadSpec::ConstantPower { power_w, inertia_kg_m2 } => {
                 CrankLoad::ConstantPower { power_w: *power_w, omega_min: 1.0, inertia_kg_m2: *inertia_kg_m2 }
             }
+            // The motor's torque is a control of the problem, not a load model.
+            LoadSpec::Isokinetic => CrankLoad::constant_power(0.0),
             LoadSpec::Road { total_mass_kg, gear_ratio, wheel_radius_m, crr, cda_m2, grade } => {
                 let mut r = cadence_model::crank::RoadLoad::new(*total_mass_kg, *gear_ratio, *wheel_radius_m, *crr, *cda_m2);
                 r.grade = *grade;
@@ -240,15 +245,34 @@ pub fn build(params: &BikeRiderParams, task: &CyclingTask) -> Result<CyclingProb
     }
     let model = Arc::new(model);
     let t_end = task.duration();
-    let opts = ImplicitOptions { periodic: true, ..Default::default() };
+    let isokinetic = task.load == LoadSpec::Isokinetic;
+    if isokinetic && task.average_power_w.is_none() {
+        return Err("task.load.kind = \"isokinetic\" needs task.average_power_w: the motor holds the cadence, the power target sets the work".into());
+    }
+    let mut opts = ImplicitOptions { periodic: true, ..Default::default() };
+    if isokinetic {
+        opts.actuators.push(CoordinateActuator {
+            name: "ergometer_torque".into(),
+            coordinate: layout.crank_coordinate,
+            optimal_force: 100.0,
+            control_bounds: [-10.0, 10.0],
+        });
+    }
     let (mut problem, vars) = formulation::implicit_problem(model.clone(), Duration::Fixed(t_end), &opts)?;
     let crank = layout.crank_coordinate;
     let sweep = 2.0 * PI * task.revolutions;
     // Crank starts at top dead centre and turns forward at all times.
     problem.states[vars.q[crank]].initial = Some([0.0, 0.0]);
     let omega_mean = sweep / t_end;
-    problem.states[vars.qd[crank]].lower = 0.2 * omega_mean;
-    problem.states[vars.qd[crank]].upper = 3.0 * omega_mean;
+    if isokinetic {
+        problem.states[vars.qd[crank]].lower = omega_mean;
+        problem.states[vars.qd[crank]].upper = omega_mean;
+        problem.controls[vars.qdd[crank]].lower = 0.0;
+        problem.controls[vars.qdd[crank]].upper = 0.0;
+    } else {
+        problem.states[vars.qd[crank]].lower = 0.2 * omega_mean;
+        problem.states[vars.qd[crank]].upper = 3.0 * omega_mean;
+    }
 
     // Effort.
     let source = match task.effort.of {
@@ -266,9 +290,13 @@ pub fn build(params: &BikeRiderParams, task: &CyclingTask) -> Result<CyclingProb
 
     // Periodicity: every state returns to its start, the crank one revolution further.
     let mut periodic: Vec<(VarRef, f64)> = vec![];
-    for (i, s) in problem.states.iter().enumerate() {
+    for i in 0..problem.states.len() {
+        // A motor-held crank is periodic through its bounds already; repeating that as rows
+        // would make them linearly dependent.
+        if isokinetic && (i == vars.q[crank] || i == vars.qd[crank]) {
+            continue;
+        }
         let offset = if i == vars.q[crank] { sweep } else { 0.0 };
-        let _ = s;
         periodic.push((VarRef::State(i), offset));
     }
     if task.periodic_controls {
@@ -517,9 +545,9 @@ impl CyclingProblem {
             rows.push(row);
         }
         let average_power_w = trapezoid_mean(&traj.time, &power);
-        let t_end = traj.time.last().copied().unwrap_or(0.0) - traj.time.first().copied().unwrap_or(0.0);
-        let sweep = traj.states.last().map_or(0.0, |s| s[self.vars.q[crank]]) - traj.states.first().map_or(0.0, |s| s[self.vars.q[crank]]);
-        let average_cadence_rpm = if t_end > 0.0 { sweep / t_end * 60.0 / (2.0 * PI) } else { 0.0 };
+        // Cadence as a crank sensor averages it: the time average of the crank speed.
+        let speed: Vec<f64> = traj.states.iter().map(|s| s[self.vars.qd[crank]]).collect();
+        let average_cadence_rpm = trapezoid_mean(&traj.time, &speed) * 60.0 / (2.0 * PI);
         CyclingOutputs { labels, rows, average_power_w, average_cadence_rpm }
     }
 }

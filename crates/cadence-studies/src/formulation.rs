@@ -17,7 +17,7 @@ use cadence_model::model::Model;
 use cadence_model::multibody::Multibody;
 use cadence_model::spatial::Vec3;
 use cadence_model::Real;
-use cadence_ocp::blocks::Identity;
+use cadence_ocp::blocks::{Identity, Scale};
 use cadence_ocp::{Duration, DefectCorrection, Dynamics, PathConstraint, PathPart, Points, Problem, Term, VarRef, VarSpec};
 use std::sync::Arc;
 
@@ -239,7 +239,7 @@ impl VectorFn for ConstraintJacobianTransposeBlock {
         self.coords.len() + self.model.constraints[self.constraint].len()
     }
     /// Linear in the multipliers.
-    fn zero_second_derivative(&self, r: usize, c: usize) -> bool {
+    fn zero_second_derivative(&self, _r: usize, c: usize) -> bool {
         c >= self.coords.len()
     }
     fn n_out(&self) -> usize {
@@ -269,6 +269,9 @@ impl VectorFn for ConstraintJacobianTransposeBlock {
 /// Bounds of the implicit formulation's auxiliary variables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImplicitOptions {
+    /// Coordinate actuators (a motor on the crank, joint torques): a control each, adding
+    /// `optimal_force * control` to its coordinate's generalised force.
+    pub actuators: Vec<CoordinateActuator>,
     /// Units of the multiplier variables, in newtons: the NLP variable is `lambda / scale`, so
     /// pedal forces of hundreds of newtons are numbers of order one for the solver.
     pub multiplier_scale: f64,
@@ -287,6 +290,7 @@ pub struct ImplicitOptions {
 impl Default for ImplicitOptions {
     fn default() -> Self {
         ImplicitOptions {
+            actuators: vec![],
             multiplier_scale: 100.0,
             periodic: false,
             speed: 50.0,
@@ -315,6 +319,8 @@ pub struct VariableLayout {
     pub lambda: Vec<Vec<usize>>,
     /// Constraint force (N) per unit of a multiplier variable.
     pub lambda_scale: f64,
+    /// One control per actuator of [`ImplicitOptions::actuators`].
+    pub actuator_controls: Vec<usize>,
 }
 
 /// The implicit dynamics of `model` as a [`Problem`] with no goals yet.
@@ -361,6 +367,12 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
                 })
                 .collect(),
         );
+    }
+    for a in &bounds.actuators {
+        if a.coordinate >= nq {
+            return Err(format!("actuator '{}' drives coordinate index {} which does not exist", a.name, a.coordinate));
+        }
+        lay.actuator_controls.push(prob.add_control(VarSpec::new(a.name.clone(), a.control_bounds[0], a.control_bounds[1])));
     }
     let st = |v: &[usize]| v.iter().map(|&i| VarRef::State(i)).collect::<Vec<_>>();
     let ct = |v: &[usize]| v.iter().map(|&i| VarRef::Control(i)).collect::<Vec<_>>();
@@ -432,6 +444,13 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
             coef: -bounds.multiplier_scale,
         });
     }
+    for (a, &u) in bounds.actuators.iter().zip(&lay.actuator_controls) {
+        parts.push(PathPart {
+            term: Term::new(format!("actuator {}", a.name), Arc::new(Scale(vec![a.optimal_force])), vec![VarRef::Control(u)]),
+            rows: vec![a.coordinate],
+            coef: -1.0,
+        });
+    }
     prob.path.push(PathConstraint {
         name: "equations of motion".into(),
         parts,
@@ -484,8 +503,8 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
 
 /// Bodies a muscle's path needs.
 fn path_mask(mb: &Multibody, m: &cadence_model::model::Muscle) -> Vec<bool> {
-    let bodies: Vec<usize> = m.path.points.iter().map(|p| p.body).collect();
-    mb.body_mask(&bodies)
+    // Path points and wrap objects both need their bodies' poses.
+    mb.body_mask(&m.path.bodies())
 }
 
 /// The coordinates that move either body of constraint `k`.
