@@ -25,7 +25,7 @@ Commands:
           relative to the study file's folder. The study file format is described in
           docs/study-file.md; examples/pedaling.toml is the demo.
   bench   Solve the built-in demo (the settings of examples/pedaling.toml) at --nodes
-          (default: the demo's 50) and at --baseline-nodes (default 25; 0 skips it), and
+          (default: the demo's 25) and at --baseline-nodes (default 13; 0 skips it), and
           print solve time, iterations, the split between function/derivative evaluation
           and the solver's linear algebra, per-iteration times and the ratios between
           the two mesh sizes. --scheme backward-euler | trapezoidal | hermite-simpson,
@@ -87,7 +87,7 @@ fn cmd_run(args: &[String]) -> ExitCode {
 }
 
 fn cmd_bench(args: &[String]) -> ExitCode {
-    let mut b = bench::BenchArgs { nodes: None, baseline_nodes: 25, scheme: None, repeat: 1, max_iter: None, json: false };
+    let mut b = bench::BenchArgs { nodes: None, baseline_nodes: 13, scheme: None, repeat: 1, max_iter: None, json: false };
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let r: Result<(), String> = (|| {
