@@ -163,7 +163,7 @@ pub fn run(study_path: &Path, out_override: Option<&Path>) -> ExitCode {
         log.push(it.clone());
         true
     });
-    let outs = cp.outputs(&sol.trajectory);
+    let outs = cp.outputs(&sol.trajectory, s.mesh.scheme);
 
     println!();
     println!("Results");

@@ -56,6 +56,6 @@ fn main() {
         true
     });
     println!("{:?} iters {} obj {} viol {:.2e} ({}) time {:?}", sol.status, sol.iterations, sol.objective, sol.max_violation, sol.worst_constraint, sol.timing);
-    let out = cp.outputs(&sol.trajectory);
+    let out = cp.outputs(&sol.trajectory, scheme);
     println!("avg power {:.2} W, cadence {:.2} rpm", out.average_power_w, out.average_cadence_rpm);
 }

@@ -5,6 +5,7 @@
 
 use crate::bike_rider::{self, BikeRiderLayout, BikeRiderParams};
 use crate::formulation::{self, CoordinateActuator, ImplicitOptions, VariableLayout};
+use crate::tracking::{Abscissa, OutputKind, ReferenceSeries, TrackingBlock, TrackingGoal};
 use cadence_model::ad::{self, VectorFn};
 use cadence_model::crank::CrankLoad;
 use cadence_model::model::Model;
@@ -140,6 +141,8 @@ pub struct CyclingTask {
     pub average_power_tolerance_w: f64,
     /// Make excitations periodic as well as the states.
     pub periodic_controls: bool,
+    /// Outputs that follow reference series (`[[task.tracking]]`).
+    pub tracking: Vec<TrackingGoal>,
 }
 
 impl Default for CyclingTask {
@@ -152,6 +155,7 @@ impl Default for CyclingTask {
             average_power_w: None,
             average_power_tolerance_w: 0.0,
             periodic_controls: true,
+            tracking: vec![],
         }
     }
 }
@@ -168,6 +172,17 @@ impl CyclingTask {
         for (key, v, lo, hi) in checks {
             if !(v.is_finite() && v >= lo && v <= hi) {
                 return Err(format!("{key} = {v} is out of range: expected a number in [{lo}, {hi}]"));
+            }
+        }
+        for (i, g) in self.tracking.iter().enumerate() {
+            for (what, v) in [("weight", g.weight), ("scale", g.scale), ("offset", g.offset), ("shift", g.shift)] {
+                if !v.is_finite() || (what == "weight" && v < 0.0) || (what == "scale" && v == 0.0) {
+                    return Err(format!("task.tracking[{i}].{what} = {v} is out of range: expected a finite number{}", match what {
+                        "weight" => " >= 0",
+                        "scale" => " other than 0",
+                        _ => "",
+                    }));
+                }
             }
         }
         if let Some(p) = self.average_power_w {
@@ -330,8 +345,59 @@ pub fn build(params: &BikeRiderParams, task: &CyclingTask) -> Result<CyclingProb
         });
     }
 
+    for (i, g) in task.tracking.iter().enumerate() {
+        let key = format!("task.tracking[{i}]");
+        let reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, &g.sd_column).map_err(|e| format!("{key}.reference: {e}"))?;
+        let (kind, inputs) = tracked_output(&model, &layout, &vars, &problem, &g.output).map_err(|e| format!("{key}.output: {e}"))?;
+        let block = Arc::new(TrackingBlock { model: model.clone(), kind });
+        let (scale, offset, shift, abscissa, revs) = (g.scale, g.offset, g.shift, g.x, task.revolutions);
+        let params: cadence_ocp::ParamFn = Arc::new(move |t: f64| {
+            let (x, period) = match abscissa {
+                Abscissa::TimeS => (t + shift, None),
+                Abscissa::CrankAngleDeg => (360.0 * revs * t / t_end + shift, Some(360.0)),
+            };
+            let (m, sd) = reference.at(x, period);
+            vec![scale * m + offset, scale.abs() * sd]
+        });
+        problem.costs.push(Cost {
+            term: Term::new(format!("tracking {}", g.output), block, inputs).with_params(params),
+            weight: g.weight,
+            kind: CostKind::Mean,
+        });
+    }
+
     let guess = initial_guess(&model, &layout, &vars, &problem, task)?;
     Ok(CyclingProblem { model, layout, vars, problem, guess, task: task.clone() })
+}
+
+/// The block computing a named output, and the variables it reads. Names are those of
+/// `outputs.csv` (`pedal_force_x_r_N`, `pedal_angle_l_deg`, `knee_angle_r_deg`, ...) or a state
+/// name (in its own units, radians for angles).
+fn tracked_output(model: &Model, layout: &BikeRiderLayout, vars: &VariableLayout, problem: &Problem, name: &str) -> Result<(OutputKind, Vec<VarRef>), String> {
+    for (side, s) in ["r", "l"].iter().enumerate() {
+        for (component, axis) in ["x", "y"].iter().enumerate() {
+            if name == format!("pedal_force_{axis}_{s}_N") {
+                let lam = vars.lambda.get(side).ok_or("pedal forces need model.pedal = \"constraint\"")?;
+                return Ok((OutputKind::PedalForce { component, lambda_scale: vars.lambda_scale }, vec![VarRef::Control(lam[component])]));
+            }
+        }
+        if name == format!("pedal_angle_{s}_deg") {
+            let coords = layout.leg_coordinates[side].to_vec();
+            let inputs = coords.iter().map(|&c| VarRef::State(vars.q[c])).collect();
+            return Ok((OutputKind::BodyAngle { body: layout.calcn[side], coords, factor: 180.0 / PI }, inputs));
+        }
+    }
+    for (c, coord) in model.multibody.coordinates.iter().enumerate() {
+        if name == format!("{}_deg", coord.name) {
+            return Ok((OutputKind::Input { factor: 180.0 / PI }, vec![VarRef::State(vars.q[c])]));
+        }
+    }
+    if let Some(i) = problem.state_index(name) {
+        return Ok((OutputKind::Input { factor: 1.0 }, vec![VarRef::State(i)]));
+    }
+    Err(format!(
+        "'{name}' is not an output: expected pedal_force_x_r_N, pedal_force_y_r_N, pedal_angle_r_deg (or _l), <coordinate>_deg, or a state name"
+    ))
 }
 
 /// Leg pose residual for the initial guess: cleat on the spindle, foot at a given angle.
@@ -487,7 +553,9 @@ pub struct CyclingOutputs {
 
 impl CyclingProblem {
     /// Crank angle, cadence, crank power, pedal forces, pedal angles, joint angles, muscle forces.
-    pub fn outputs(&self, traj: &Trajectory) -> CyclingOutputs {
+    /// Averages use the quadrature of `scheme` (the one the solve used), so that a constrained
+    /// average reads back as the value it was constrained to.
+    pub fn outputs(&self, traj: &Trajectory, scheme: cadence_ocp::Scheme) -> CyclingOutputs {
         let mb = &self.model.multibody;
         let nq = mb.nq();
         let crank = self.layout.crank_coordinate;
@@ -544,22 +612,41 @@ impl CyclingProblem {
             }
             rows.push(row);
         }
-        let average_power_w = trapezoid_mean(&traj.time, &power);
+        let average_power_w = scheme_mean(scheme, &power);
         // Cadence as a crank sensor averages it: the time average of the crank speed.
         let speed: Vec<f64> = traj.states.iter().map(|s| s[self.vars.qd[crank]]).collect();
-        let average_cadence_rpm = trapezoid_mean(&traj.time, &speed) * 60.0 / (2.0 * PI);
+        let average_cadence_rpm = scheme_mean(scheme, &speed) * 60.0 / (2.0 * PI);
         CyclingOutputs { labels, rows, average_power_w, average_cadence_rpm }
     }
 }
 
-/// Time average by the trapezoidal rule.
-pub fn trapezoid_mean(t: &[f64], v: &[f64]) -> f64 {
-    if t.len() < 2 {
+/// Time average of values at the collocation points of a uniform mesh, with the scheme's
+/// quadrature weights (right rectangles, trapezoids, or Simpson over each interval).
+pub fn scheme_mean(scheme: cadence_ocp::Scheme, v: &[f64]) -> f64 {
+    use cadence_ocp::Scheme;
+    let n = v.len();
+    if n < 2 {
         return v.first().copied().unwrap_or(0.0);
     }
-    let mut s = 0.0;
-    for i in 1..t.len() {
-        s += 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
+    let w = |p: usize| -> f64 {
+        match scheme {
+            Scheme::BackwardEuler => f64::from(u8::from(p > 0)),
+            Scheme::Trapezoidal => if p == 0 || p == n - 1 { 0.5 } else { 1.0 },
+            Scheme::HermiteSimpson => {
+                if p % 2 == 1 {
+                    4.0 / 6.0
+                } else if p == 0 || p == n - 1 {
+                    1.0 / 6.0
+                } else {
+                    2.0 / 6.0
+                }
+            }
+        }
+    };
+    let (mut s, mut ws) = (0.0, 0.0);
+    for (p, x) in v.iter().enumerate() {
+        s += w(p) * x;
+        ws += w(p);
     }
-    s / (t[t.len() - 1] - t[0])
+    s / ws
 }

@@ -4,3 +4,4 @@
 pub mod bike_rider;
 pub mod cycling;
 pub mod formulation;
+pub mod tracking;

@@ -1,0 +1,195 @@
+//! Tracking goals: a model output follows a reference series (mean and standard deviation per
+//! point), penalised as `((y - mean) / sd)^2`.
+//!
+//! References are general tables: a CSV file with a header row, or an OpenSim `.sto`/`.mot`
+//! file, with one column for the abscissa (time in seconds or crank angle in degrees) and one
+//! each for the mean and the SD. Crank-angle references are placed in time through the task's
+//! cadence (angle = 360 * revolutions * t / duration), which is exact for an isokinetic crank.
+
+use cadence_model::ad::VectorFn;
+use cadence_model::model::Model;
+use cadence_model::spatial::Vec3;
+use cadence_model::Real;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// What the reference's first column measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Abscissa {
+    TimeS,
+    CrankAngleDeg,
+}
+
+/// One tracking goal as a study file gives it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackingGoal {
+    /// `pedal_force_x_r`, `pedal_force_y_r`, `pedal_angle_r` (and `_l`), or any state name
+    /// (for example `knee_angle_r`, in radians).
+    pub output: String,
+    /// CSV or .sto file (relative paths: from the study file's folder).
+    pub reference: PathBuf,
+    pub x_column: String,
+    pub mean_column: String,
+    pub sd_column: String,
+    #[serde(default = "default_abscissa")]
+    pub x: Abscissa,
+    /// The reference value used is `scale * mean + offset` (units, sign conventions, offsets).
+    #[serde(default = "one")]
+    pub scale: f64,
+    #[serde(default)]
+    pub offset: f64,
+    /// Shift of the reference along its abscissa (for example half a cycle for the other leg).
+    #[serde(default)]
+    pub shift: f64,
+    #[serde(default = "one")]
+    pub weight: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn default_abscissa() -> Abscissa {
+    Abscissa::TimeS
+}
+
+/// A loaded reference: abscissa, mean and SD, sorted by abscissa.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceSeries {
+    pub x: Vec<f64>,
+    pub mean: Vec<f64>,
+    pub sd: Vec<f64>,
+}
+
+impl ReferenceSeries {
+    /// Read the three columns from a CSV (header row, comma-separated) or OpenSim storage file.
+    pub fn load(path: &Path, x: &str, mean: &str, sd: &str) -> Result<Self, String> {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let cols: Vec<Vec<f64>> = if ext == "sto" || ext == "mot" {
+            let t = cadence_osim::read_storage(path).map_err(|e| e.to_string())?;
+            [x, mean, sd]
+                .iter()
+                .map(|c| {
+                    if *c == t.time_label {
+                        Ok(t.time.clone())
+                    } else {
+                        t.column(c).map(|v| v.to_vec()).ok_or_else(|| format!("{}: no column '{c}'", path.display()))
+                    }
+                })
+                .collect::<Result<_, String>>()?
+        } else {
+            let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+            let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+            let (_, header) = lines.next().ok_or_else(|| format!("{}: the file is empty", path.display()))?;
+            let labels: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
+            let idx: Vec<usize> = [x, mean, sd]
+                .iter()
+                .map(|c| {
+                    labels.iter().position(|l| l == c).ok_or_else(|| {
+                        format!("{}: no column '{c}' in the header (found: {})", path.display(), labels.join(", "))
+                    })
+                })
+                .collect::<Result<_, String>>()?;
+            let mut cols = vec![vec![]; 3];
+            for (n, line) in lines {
+                let fields: Vec<&str> = line.split(',').map(|s| s.trim()).collect();
+                for (k, &i) in idx.iter().enumerate() {
+                    let f = fields.get(i).ok_or_else(|| format!("{}, line {}: expected {} fields, found {}", path.display(), n + 1, labels.len(), fields.len()))?;
+                    let v: f64 = f.parse().map_err(|_| format!("{}, line {}: '{f}' is not a number", path.display(), n + 1))?;
+                    cols[k].push(v);
+                }
+            }
+            cols
+        };
+        let (xs, m, s) = (cols[0].clone(), cols[1].clone(), cols[2].clone());
+        if xs.len() < 2 {
+            return Err(format!("{}: a reference needs at least 2 rows, found {}", path.display(), xs.len()));
+        }
+        if let Some(i) = (1..xs.len()).find(|&i| !(xs[i] > xs[i - 1])) {
+            return Err(format!("{}: column '{x}' must increase strictly (row {} is {} after {})", path.display(), i + 1, xs[i], xs[i - 1]));
+        }
+        if let Some(i) = s.iter().position(|v| !(*v > 0.0 && v.is_finite())) {
+            return Err(format!("{}: column '{sd}' must be positive, row {} is {}", path.display(), i + 1, s[i]));
+        }
+        if let Some(i) = m.iter().position(|v| !v.is_finite()) {
+            return Err(format!("{}: column '{mean}' row {} is not finite", path.display(), i + 1));
+        }
+        Ok(ReferenceSeries { x: xs, mean: m, sd: s })
+    }
+
+    /// Mean and SD at `x`, linearly interpolated; `period` wraps the abscissa (crank angle).
+    pub fn at(&self, x: f64, period: Option<f64>) -> (f64, f64) {
+        let mut x = x;
+        if let Some(p) = period {
+            let x0 = self.x[0];
+            x = x0 + (x - x0).rem_euclid(p);
+        }
+        let n = self.x.len();
+        let x = x.clamp(self.x[0], self.x[n - 1]);
+        let i = self.x.partition_point(|&v| v <= x).clamp(1, n - 1) - 1;
+        let s = (x - self.x[i]) / (self.x[i + 1] - self.x[i]);
+        (self.mean[i] + s * (self.mean[i + 1] - self.mean[i]), self.sd[i] + s * (self.sd[i + 1] - self.sd[i]))
+    }
+}
+
+/// How a tracked output is computed from the block's inputs.
+#[derive(Clone, Debug)]
+pub enum OutputKind {
+    /// The input itself (a state), times `factor` (unit conversion).
+    Input { factor: f64 },
+    /// Foot force on the pedal along ground x (`component` 0) or y (1): minus the multiplier,
+    /// times its scale.
+    PedalForce { component: usize, lambda_scale: f64 },
+    /// Angle of the body's x axis from ground +x in the sagittal plane, times `factor`; the
+    /// inputs are the coordinates in `coords`.
+    BodyAngle { body: usize, coords: Vec<usize>, factor: f64 },
+}
+
+/// `((y - mean) / sd)^2` with `[t, mean, sd]` as parameters.
+pub struct TrackingBlock {
+    pub model: Arc<Model>,
+    pub kind: OutputKind,
+}
+
+impl TrackingBlock {
+    fn output<T: Real>(&self, x: &[T]) -> T {
+        match &self.kind {
+            OutputKind::Input { factor } => x[0] * *factor,
+            OutputKind::PedalForce { lambda_scale, .. } => -x[0] * *lambda_scale,
+            OutputKind::BodyAngle { body, coords, factor } => {
+                let mb = &self.model.multibody;
+                let mut q = vec![T::zero(); mb.nq()];
+                for (j, &c) in coords.iter().enumerate() {
+                    q[c] = x[j];
+                }
+                let zero = vec![T::zero(); mb.nq()];
+                let mask = mb.body_mask(&[*body]);
+                let k = mb.kinematics_masked(&q, &zero, &zero, Some(&mask));
+                let ex = k.pose[*body].rot.mul_vec(&Vec3::cst([1.0, 0.0, 0.0]));
+                ex.y().atan2(ex.x()) * *factor
+            }
+        }
+    }
+
+    pub fn n_inputs(&self) -> usize {
+        match &self.kind {
+            OutputKind::BodyAngle { coords, .. } => coords.len(),
+            _ => 1,
+        }
+    }
+}
+
+impl VectorFn for TrackingBlock {
+    fn n_in(&self) -> usize {
+        self.n_inputs()
+    }
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Real>(&self, x: &[T], p: &[f64], out: &mut [T]) {
+        let e = (self.output(x) - p[1]) / p[2];
+        out[0] = e * e;
+    }
+}
