@@ -259,7 +259,13 @@ pub fn load(path: &Path) -> Result<LoadedStudy, StudyError> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let study = parse(&text, path)?;
+    let mut study = parse(&text, path)?;
+    // Reference files are named relative to the study file.
+    for g in &mut study.task.tracking {
+        if g.reference.is_relative() {
+            g.reference = base_dir.join(&g.reference);
+        }
+    }
     Ok(LoadedStudy { study, path: path.to_path_buf(), base_dir })
 }
 
