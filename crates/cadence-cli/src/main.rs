@@ -1,6 +1,8 @@
-//! `cadence`: run a study file (`cadence run`) or benchmark the built-in demo (`cadence bench`).
+//! `cadence`: run a study file (`cadence run`), benchmark the built-in demo (`cadence bench`) or
+//! summarise an OpenSim model (`cadence inspect`).
 
 mod bench;
+mod inspect;
 mod output;
 mod run;
 mod study;
@@ -15,6 +17,7 @@ cadence - musculoskeletal optimal control by direct collocation
 Usage:
   cadence run <study.toml> [--out DIR]
   cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
+  cadence inspect <model.osim> [--strict]
   cadence help | --help | -h
   cadence --version
 
@@ -31,6 +34,10 @@ Commands:
           the two mesh sizes. --scheme backward-euler | trapezoidal | hermite-simpson,
           --repeat K solves each case K times (best time reported), --max-iter N caps
           the iterations, --json prints the report as JSON.
+  inspect Read an OpenSim model (.osim, 3.x or 4.x) and print what Cadence makes of it:
+          bodies, joints, coordinates, muscles, other forces, constraints, probes, and
+          what is unsupported, ignored or warned about, with line numbers. --strict
+          makes any unsupported element an error (exit 2).
 
 Exit codes:
   0  success (the solve converged)
@@ -127,6 +134,31 @@ fn cmd_bench(args: &[String]) -> ExitCode {
     bench::bench(&b)
 }
 
+fn cmd_inspect(args: &[String]) -> ExitCode {
+    let mut model: Option<PathBuf> = None;
+    let mut strict = false;
+    for a in args {
+        match a.as_str() {
+            "-h" | "--help" => {
+                print!("{USAGE}");
+                return ExitCode::SUCCESS;
+            }
+            "--strict" => strict = true,
+            s if s.starts_with('-') && s.len() > 1 => return usage_error(&format!("unknown option `{s}` for `cadence inspect`")),
+            s => {
+                if model.is_some() {
+                    return usage_error(&format!("unexpected argument `{s}`: `cadence inspect` takes one model file"));
+                }
+                model = Some(PathBuf::from(s));
+            }
+        }
+    }
+    match model {
+        Some(p) => inspect::inspect(&p, strict),
+        None => usage_error("`cadence inspect` needs a model file: cadence inspect <model.osim> [--strict]"),
+    }
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = std::panic::catch_unwind(|| match args.first().map(|s| s.as_str()) {
@@ -144,7 +176,8 @@ fn main() -> ExitCode {
         }
         Some("run") => cmd_run(&args[1..]),
         Some("bench") => cmd_bench(&args[1..]),
-        Some(other) => usage_error(&format!("unknown command `{other}` (expected `run` or `bench`)")),
+        Some("inspect") => cmd_inspect(&args[1..]),
+        Some(other) => usage_error(&format!("unknown command `{other}` (expected `run`, `bench` or `inspect`)")),
     });
     match result {
         Ok(code) => code,
