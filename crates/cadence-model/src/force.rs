@@ -85,6 +85,11 @@ impl PointToPointSpring {
         let p1 = mb.point_position(kin, self.body1, &Vec3::cst(self.point1));
         let p2 = mb.point_position(kin, self.body2, &Vec3::cst(self.point2));
         let r = p2 - p1;
+        if self.rest_length == 0.0 {
+            // Zero rest length: the force is k r exactly. Going through the length would divide
+            // by a distance that is near zero for a foot on its pedal, and lose the derivatives.
+            return (r.scale(T::cst(self.stiffness)), p1, p2);
+        }
         let d2 = r.dot(&r);
         if d2.re() == 0.0 {
             return (Vec3::zero(), p1, p2);

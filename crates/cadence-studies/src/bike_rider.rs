@@ -398,6 +398,21 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
     // Crank frame y is ground -y at angle 0, so the right spindle at top dead centre is -y.
     let spindle = [[0.0, -l, 0.0], [0.0, l, 0.0]];
     let mut constraints = vec![];
+    let mut forces = vec![];
+    if params.pedal == PedalConnection::Spring {
+        // Stiff zero-length springs between cleat and spindle, as in Park et al. 2022.
+        for side in 0..2 {
+            forces.push(cadence_model::force::ForceElement::PointToPointSpring(cadence_model::force::PointToPointSpring {
+                name: format!("pedal_spring_{}", ["r", "l"][side]),
+                body1: calcn[side],
+                point1: cleat,
+                body2: crank_body,
+                point2: spindle[side],
+                stiffness: params.pedal_spring_stiffness,
+                rest_length: 0.0,
+            }));
+        }
+    }
     if params.pedal == PedalConnection::Constraint {
         for side in 0..2 {
             constraints.push(PointConstraint {
@@ -416,7 +431,7 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
         muscles,
         constraints,
         crank: Some(Crank { coordinate: 0, load }),
-        forces: vec![],
+        forces,
         coordinate_couplers: vec![],
         welds: vec![],
     };

@@ -237,6 +237,13 @@ impl VectorFn for CrankPowerBlock {
         let kin = mb.kinematics(&q, &zero, &zero);
         let mut k = self.coords.len() + 1;
         let mut torque = T::zero();
+        // Pedal springs (model.pedal = "spring"): their generalised force on the crank.
+        for f in &self.model.forces {
+            if let cadence_model::force::ForceElement::PointToPointSpring(sp) = f {
+                let loads = sp.apply(mb, &kin).loads;
+                torque -= mb.inverse_dynamics_with(&kin, &loads, false)[self.crank];
+            }
+        }
         for c in &self.model.constraints {
             let ja = mb.point_jacobian(&kin, c.body_a, &Vec3::cst(c.point_a));
             let jb = mb.point_jacobian(&kin, c.body_b, &Vec3::cst(c.point_b));
@@ -255,9 +262,6 @@ pub fn build(params: &BikeRiderParams, task: &CyclingTask) -> Result<CyclingProb
     task.validate()?;
     let load = task.load.build()?;
     let (model, layout) = bike_rider::build(params, load)?;
-    if layout.pedal_spring_stiffness.is_some() {
-        return Err("model.pedal = \"spring\" is not available with the implicit formulation yet; use \"constraint\"".into());
-    }
     let model = Arc::new(model);
     let t_end = task.duration();
     let isokinetic = task.load == LoadSpec::Isokinetic;
@@ -590,10 +594,25 @@ impl CyclingProblem {
             let kin = mb.kinematics(&q, &qd, &zero);
             let mut row = vec![t, q[crank].to_degrees(), qd[crank] * 60.0 / (2.0 * PI), p[0]];
             for side in 0..2 {
-                // Force of the foot on the pedal: opposite to the multiplier force on the foot.
-                let l = &self.vars.lambda.get(side).map(|v| v.iter().map(|&k| u[k] * self.vars.lambda_scale).collect::<Vec<f64>>()).unwrap_or_default();
-                row.push(-l.first().copied().unwrap_or(0.0));
-                row.push(-l.get(1).copied().unwrap_or(0.0));
+                // Force of the foot on the pedal: opposite to the constraint (or spring) force on
+                // the foot.
+                let on_foot: [f64; 2] = match self.vars.lambda.get(side) {
+                    Some(v) => [u[v[0]] * self.vars.lambda_scale, u[v[1]] * self.vars.lambda_scale],
+                    None => self
+                        .model
+                        .forces
+                        .iter()
+                        .find_map(|f| match f {
+                            cadence_model::force::ForceElement::PointToPointSpring(sp) if sp.body1 == self.layout.calcn[side] => {
+                                let (f, _, _) = sp.force_on_body1(mb, &kin);
+                                Some([f.x(), f.y()])
+                            }
+                            _ => None,
+                        })
+                        .unwrap_or([0.0, 0.0]),
+                };
+                row.push(-on_foot[0]);
+                row.push(-on_foot[1]);
                 let rot = kin.pose[self.layout.calcn[side]].rot;
                 row.push(rot.0[1][0].atan2(rot.0[0][0]).to_degrees());
             }

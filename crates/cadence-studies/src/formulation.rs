@@ -266,6 +266,46 @@ impl VectorFn for ConstraintJacobianTransposeBlock {
     }
 }
 
+/// The generalised forces of one passive force element of the model (a spring, a prescribed
+/// force, a coordinate limit force, contact): inputs q and qdot of `coords`, outputs the applied
+/// generalised force on each, `Q = J^T loads + direct generalised forces`. Params: `[t]`.
+pub struct PassiveForceBlock {
+    pub model: Arc<Model>,
+    pub mask: Vec<bool>,
+    pub element: usize,
+    pub coords: Vec<usize>,
+}
+
+impl VectorFn for PassiveForceBlock {
+    fn n_in(&self) -> usize {
+        2 * self.coords.len()
+    }
+    fn n_out(&self) -> usize {
+        self.coords.len()
+    }
+    fn eval<T: Real>(&self, x: &[T], p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let nq = mb.nq();
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let qd = scatter(nq, &self.coords, &x[n..]);
+        let zero = vec![T::zero(); nq];
+        let kin = mb.kinematics_masked(&q, &qd, &zero, Some(&self.mask));
+        let applied = self.model.forces[self.element].apply(mb, &kin, &q, &qd, T::cst(p[0]), T::zero());
+        // With zero speed, acceleration and gravity, inverse dynamics is -J^T loads.
+        let kin0 = mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask));
+        let tau = mb.inverse_dynamics_with(&kin0, &applied.loads, false);
+        for (j, &c) in self.coords.iter().enumerate() {
+            out[j] = -tau[c];
+        }
+        for (c, f) in &applied.generalized {
+            if let Some(j) = self.coords.iter().position(|k| k == c) {
+                out[j] += *f;
+            }
+        }
+    }
+}
+
 /// Bounds of the implicit formulation's auxiliary variables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImplicitOptions {
@@ -450,6 +490,33 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
             rows: vec![a.coordinate],
             coef: -1.0,
         });
+    }
+    for (k, f) in model.forces.iter().enumerate() {
+        use cadence_model::force::ForceElement;
+        let coords: Vec<usize> = match f {
+            ForceElement::PointToPointSpring(s) => {
+                let mut v = mb.coordinates_moving(s.body1);
+                v.extend(mb.coordinates_moving(s.body2));
+                v.sort_unstable();
+                v.dedup();
+                v
+            }
+            ForceElement::CoordinateLimitForce(l) => vec![l.coordinate],
+            ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) => {
+                return Err(format!(
+                    "force '{}' is an actuator; the implicit formulation takes actuators through its options (ImplicitOptions::actuators), not from the model's forces yet",
+                    f.name()
+                ));
+            }
+            _ => (0..nq).collect(),
+        };
+        if coords.is_empty() {
+            continue;
+        }
+        let mut inputs = st(&pick(&coords, &lay.q));
+        inputs.extend(st(&pick(&coords, &lay.qd)));
+        let block = Arc::new(PassiveForceBlock { model: model.clone(), mask: mb.coordinate_mask(&coords), element: k, coords: coords.clone() });
+        parts.push(PathPart { term: Term::new(format!("force {}", f.name()), block, inputs), rows: coords, coef: -1.0 });
     }
     prob.path.push(PathConstraint {
         name: "equations of motion".into(),

@@ -29,3 +29,14 @@ fn compliant_tendon_blocks_match_finite_differences() {
     let params = BikeRiderParams { compliant_tendons: true, ..Default::default() };
     check(params, CyclingTask::default(), Scheme::HermiteSimpson);
 }
+
+#[test]
+fn pedal_spring_blocks_match_finite_differences() {
+    use cadence_studies::bike_rider::PedalConnection;
+    use cadence_studies::cycling::LoadSpec;
+    // A softer spring than the default: the finite-difference reference loses digits in
+    // proportion to the stiffness (the analytic derivatives do not).
+    let params = BikeRiderParams { pedal: PedalConnection::Spring, pedal_spring_stiffness: 2e2, ..Default::default() };
+    let task = CyclingTask { load: LoadSpec::Isokinetic, average_power_w: Some(150.0), ..Default::default() };
+    check(params, task, Scheme::Trapezoidal);
+}
