@@ -479,7 +479,8 @@ pub fn initial_guess(model: &Model, layout: &BikeRiderLayout, vars: &VariableLay
         let mut start = [0.9, -1.2, 0.0];
         for (i, qi) in q.iter_mut().enumerate() {
             let theta = sweep * i as f64 / (n - 1) as f64;
-            // Pedal angle guess: heel down at the top, toes down at the bottom (typical recreational pattern).
+            // Pedal angle guess: toes 20 deg down at the top, foot level at the bottom. (The reverse,
+            // the usual ankling pattern, converged less reliably from this guess in our tests.)
             let phase = theta + if side == 1 { PI } else { 0.0 };
             let foot_angle = (-10.0 - 10.0 * phase.cos()).to_radians();
             let pose = LegPose { model, layout, side, crank_angle: theta, foot_angle };
