@@ -275,3 +275,49 @@ fn print_table(r: &Report) {
         println!("  note: not converged: {} (times are for the iterations that ran)", failed.join(", "));
     }
 }
+
+/// `cadence bench model <file.osim> [--repeat K]`: time reading an OpenSim model (XML parse to
+/// `Multibody`, then to the full `Model` with muscles, paths and forces), best and median of K
+/// runs, next to the time to read the file's bytes measured in the same run.
+pub fn bench_model(path: &std::path::Path, repeat: usize) -> std::process::ExitCode {
+    use std::time::Instant;
+    let repeat = repeat.max(1);
+    let (mut io, mut read, mut full) = (vec![], vec![], vec![]);
+    for _ in 0..repeat {
+        let t = Instant::now();
+        if let Err(e) = std::fs::read(path) {
+            eprintln!("error: {}: {e}", path.display());
+            return std::process::ExitCode::from(2);
+        }
+        io.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let m = match cadence_osim::read_osim(path, &cadence_osim::ReadOptions::default()) {
+            Ok(m) => m,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return std::process::ExitCode::from(2);
+            }
+        };
+        read.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        if let Err(e) = m.to_model() {
+            eprintln!("error: {e}");
+            return std::process::ExitCode::from(2);
+        }
+        full.push(read.last().unwrap() + t.elapsed().as_secs_f64());
+    }
+    let stats = |v: &mut Vec<f64>| {
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        (v[0] * 1e3, v[v.len() / 2] * 1e3)
+    };
+    let (io_b, io_m) = stats(&mut io);
+    let (r_b, r_m) = stats(&mut read);
+    let (f_b, f_m) = stats(&mut full);
+    println!("cadence {} bench model {} ({} runs, {} cores)", env!("CARGO_PKG_VERSION"), path.display(), repeat, crate::run::cores());
+    println!("  {:<40} {:>10} {:>10}", "", "best (ms)", "median (ms)");
+    println!("  {:<40} {:>10.3} {:>10.3}", "read the file's bytes (baseline)", io_b, io_m);
+    println!("  {:<40} {:>10.3} {:>10.3}", "parse .osim into the multibody tree", r_b, r_m);
+    println!("  {:<40} {:>10.3} {:>10.3}", "... plus muscles, paths, forces (Model)", f_b, f_m);
+    println!("  full load / file read: {:.1}x", f_m / io_m.max(1e-9));
+    std::process::ExitCode::SUCCESS
+}

@@ -27,6 +27,8 @@ Commands:
           the working directory) if given, else [output] dir or out/<study file stem>,
           relative to the study file's folder. The study file format is described in
           docs/study-file.md; examples/pedaling.toml is the demo.
+  bench model <file.osim> [--repeat K]
+          Time loading an OpenSim model (best and median of K runs, default 20).
   bench   Solve the built-in demo (the settings of examples/pedaling.toml) at --nodes
           (default: the demo's 25) and at --baseline-nodes (default 13; 0 skips it), and
           print solve time, iterations, the split between function/derivative evaluation
@@ -94,6 +96,26 @@ fn cmd_run(args: &[String]) -> ExitCode {
 }
 
 fn cmd_bench(args: &[String]) -> ExitCode {
+    if args.first().map(String::as_str) == Some("model") {
+        // `cadence bench model <file.osim> [--repeat K]`
+        let mut file = None;
+        let mut repeat = 20;
+        let mut it = args[1..].iter();
+        while let Some(a) = it.next() {
+            match a.as_str() {
+                "--repeat" => match it.next().and_then(|v| v.parse::<usize>().ok()).filter(|&k| k >= 1) {
+                    Some(k) => repeat = k,
+                    None => return usage_error("--repeat expects a whole number >= 1"),
+                },
+                s if file.is_none() && !s.starts_with("--") => file = Some(PathBuf::from(s)),
+                s => return usage_error(&format!("unknown argument `{s}` for `cadence bench model`")),
+            }
+        }
+        return match file {
+            Some(f) => bench::bench_model(&f, repeat),
+            None => usage_error("`cadence bench model` needs a model file: cadence bench model <file.osim> [--repeat K]"),
+        };
+    }
     let mut b = bench::BenchArgs { nodes: None, baseline_nodes: 13, scheme: None, repeat: 1, max_iter: None, json: false };
     let mut it = args.iter();
     while let Some(a) = it.next() {

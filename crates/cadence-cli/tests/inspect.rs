@@ -137,3 +137,18 @@ fn needs_a_model_file() {
     let o = cadence(&["--help"]);
     assert!(text(&o).0.contains("cadence inspect <model.osim> [--strict]"));
 }
+
+#[test]
+fn bench_model_times_park() {
+    let Some(data) = shared_data() else {
+        println!("skipped: ../shared/data not found");
+        return;
+    };
+    let park = data.join("park2020/Pedaling_Model.osim");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cadence")).args(["bench", "model"]).arg(&park).args(["--repeat", "3"]).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("parse .osim into the multibody tree") && stdout.contains("(Model)"), "{stdout}");
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_cadence")).args(["bench", "model", "/nonexistent.osim"]).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}
