@@ -270,6 +270,9 @@ pub fn build(params: &BikeRiderParams, task: &CyclingTask) -> Result<CyclingProb
     }
     let mut opts = ImplicitOptions { periodic: true, ..Default::default() };
     if isokinetic {
+        opts.unprojected.push(layout.crank_coordinate);
+    }
+    if isokinetic {
         opts.actuators.push(CoordinateActuator {
             name: "ergometer_torque".into(),
             coordinate: layout.crank_coordinate,

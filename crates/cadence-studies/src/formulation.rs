@@ -309,6 +309,8 @@ impl VectorFn for PassiveForceBlock {
 /// Bounds of the implicit formulation's auxiliary variables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImplicitOptions {
+    /// Coordinates left out of the constraint projection (those the task prescribes).
+    pub unprojected: Vec<usize>,
     /// Coordinate actuators (a motor on the crank, joint torques): a control each, adding
     /// `optimal_force * control` to its coordinate's generalised force.
     pub actuators: Vec<CoordinateActuator>,
@@ -330,6 +332,7 @@ pub struct ImplicitOptions {
 impl Default for ImplicitOptions {
     fn default() -> Self {
         ImplicitOptions {
+            unprojected: vec![],
             actuators: vec![],
             multiplier_scale: 100.0,
             periodic: false,
@@ -552,16 +555,19 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
                 points,
             ));
         }
+        // Prescribed coordinates (held by bounds) take no part in the projection: a correction
+        // there would let them drift from their prescription.
+        let projected: Vec<usize> = coords.iter().copied().filter(|c| !bounds.unprojected.contains(c)).collect();
         for (which, states) in [("mu", &lay.q), ("nu", &lay.qd)] {
             let slacks: Vec<usize> = (0..nd)
                 .map(|d| prob.add_slack(VarSpec::new(format!("{}_{which}{d}", c.name), -bounds.slack, bounds.slack)))
                 .collect();
-            let mut inputs = st(&pick(&coords, &lay.q));
+            let mut inputs = st(&pick(&projected, &lay.q));
             inputs.extend(slacks.iter().map(|&s| VarRef::Slack(s)));
-            let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone() });
+            let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: projected.clone() });
             prob.corrections.push(DefectCorrection {
                 term: Term::new(format!("{} projection {which}", c.name), block, inputs),
-                states: pick(&coords, states),
+                states: pick(&projected, states),
             });
         }
     }
