@@ -9,34 +9,10 @@ mod common;
 use cadence_model::force::ForceElement;
 use cadence_model::wrap::WrapAlgorithm;
 use cadence_osim::{read_osim, OsimModel, ReadOptions};
-use std::collections::{BTreeMap, HashMap};
-use std::path::{Path, PathBuf};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
 
-#[derive(Default)]
-struct Sample {
-    scalar: HashMap<(String, String), f64>,
-    indexed: HashMap<(String, String, String), f64>,
-}
-
-fn read_fixture(path: &Path) -> Vec<Sample> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut samples: Vec<Sample> = vec![];
-    for (ln, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        assert_eq!(f.len(), 5, "{}:{}", path.display(), ln + 1);
-        let k: usize = f[0].parse().unwrap();
-        let v: f64 = f[4].parse().unwrap();
-        while samples.len() <= k {
-            samples.push(Sample::default());
-        }
-        if f[3].is_empty() {
-            samples[k].scalar.insert((f[1].into(), f[2].into()), v);
-        } else {
-            samples[k].indexed.insert((f[1].into(), f[2].into(), f[3].into()), v);
-        }
-    }
-    samples
-}
+use common::read_fixture;
 
 /// Largest error per (quantity, class), with where it occurred, and all errors for quantiles.
 #[derive(Default)]

@@ -179,53 +179,55 @@ pub struct ThelenParams {
     pub default_fiber_length: Option<f64>,
 }
 
+/// Overwrite `dst` with the file's value when the file gives one (OpenSim's default otherwise).
+fn set_given(dst: &mut f64, v: Option<f64>) {
+    if let Some(v) = v {
+        *dst = v;
+    }
+}
+
 impl MillardParams {
     /// `cadence_model`'s properties, with OpenSim 4.6's defaults for what the file leaves out.
     pub fn to_params(&self) -> Millard2012EquilibriumParams {
         let mut p = Millard2012EquilibriumParams::new(&self.name, self.max_isometric_force, self.optimal_fiber_length, self.tendon_slack_length, self.pennation_angle_at_optimal);
-        let set = |dst: &mut f64, v: Option<f64>| {
-            if let Some(v) = v {
-                *dst = v;
-            }
-        };
-        set(&mut p.max_contraction_velocity, self.max_contraction_velocity);
-        set(&mut p.fiber_damping, self.fiber_damping);
+        set_given(&mut p.max_contraction_velocity, self.max_contraction_velocity);
+        set_given(&mut p.fiber_damping, self.fiber_damping);
         if let Some(v) = self.ignore_tendon_compliance {
             p.ignore_tendon_compliance = v;
         }
-        set(&mut p.activation_time_constant, self.activation_time_constant);
-        set(&mut p.deactivation_time_constant, self.deactivation_time_constant);
-        set(&mut p.minimum_activation, self.minimum_activation);
-        set(&mut p.maximum_pennation_angle, self.maximum_pennation_angle);
-        set(&mut p.default_activation, self.default_activation);
-        set(&mut p.default_fiber_length, self.default_fiber_length);
+        set_given(&mut p.activation_time_constant, self.activation_time_constant);
+        set_given(&mut p.deactivation_time_constant, self.deactivation_time_constant);
+        set_given(&mut p.minimum_activation, self.minimum_activation);
+        set_given(&mut p.maximum_pennation_angle, self.maximum_pennation_angle);
+        set_given(&mut p.default_activation, self.default_activation);
+        set_given(&mut p.default_fiber_length, self.default_fiber_length);
         let a = &self.active_force_length;
         let c: &mut ActiveForceLengthCurve = &mut p.active_force_length_curve;
-        set(&mut c.min_norm_active_fiber_length, a[0]);
-        set(&mut c.transition_norm_fiber_length, a[1]);
-        set(&mut c.max_norm_active_fiber_length, a[2]);
-        set(&mut c.shallow_ascending_slope, a[3]);
-        set(&mut c.minimum_value, a[4]);
+        set_given(&mut c.min_norm_active_fiber_length, a[0]);
+        set_given(&mut c.transition_norm_fiber_length, a[1]);
+        set_given(&mut c.max_norm_active_fiber_length, a[2]);
+        set_given(&mut c.shallow_ascending_slope, a[3]);
+        set_given(&mut c.minimum_value, a[4]);
         let f = &self.force_velocity;
         let c: &mut ForceVelocityCurve = &mut p.force_velocity_curve;
-        set(&mut c.concentric_slope_at_vmax, f[0]);
-        set(&mut c.concentric_slope_near_vmax, f[1]);
-        set(&mut c.isometric_slope, f[2]);
-        set(&mut c.eccentric_slope_at_vmax, f[3]);
-        set(&mut c.eccentric_slope_near_vmax, f[4]);
-        set(&mut c.max_eccentric_velocity_force_multiplier, f[5]);
-        set(&mut c.concentric_curviness, f[6]);
-        set(&mut c.eccentric_curviness, f[7]);
+        set_given(&mut c.concentric_slope_at_vmax, f[0]);
+        set_given(&mut c.concentric_slope_near_vmax, f[1]);
+        set_given(&mut c.isometric_slope, f[2]);
+        set_given(&mut c.eccentric_slope_at_vmax, f[3]);
+        set_given(&mut c.eccentric_slope_near_vmax, f[4]);
+        set_given(&mut c.max_eccentric_velocity_force_multiplier, f[5]);
+        set_given(&mut c.concentric_curviness, f[6]);
+        set_given(&mut c.eccentric_curviness, f[7]);
         let g = &self.fiber_force_length;
         let c: &mut FiberForceLengthCurve = &mut p.fiber_force_length_curve;
-        set(&mut c.strain_at_zero_force, g[0]);
-        set(&mut c.strain_at_one_norm_force, g[1]);
+        set_given(&mut c.strain_at_zero_force, g[0]);
+        set_given(&mut c.strain_at_one_norm_force, g[1]);
         c.stiffness_at_low_force = g[2].or(c.stiffness_at_low_force);
         c.stiffness_at_one_norm_force = g[3].or(c.stiffness_at_one_norm_force);
         c.curviness = g[4].or(c.curviness);
         let t = &self.tendon_force_length;
         let c: &mut TendonForceLengthCurve = &mut p.tendon_force_length_curve;
-        set(&mut c.strain_at_one_norm_force, t[0]);
+        set_given(&mut c.strain_at_one_norm_force, t[0]);
         c.stiffness_at_one_norm_force = t[1].or(c.stiffness_at_one_norm_force);
         c.norm_force_at_toe_end = t[2].or(c.norm_force_at_toe_end);
         c.curviness = t[3].or(c.curviness);
@@ -237,23 +239,18 @@ impl ThelenParams {
     /// `cadence_model`'s Thelen2003, with OpenSim 4.6's defaults for what the file leaves out.
     pub fn to_thelen(&self) -> Thelen2003 {
         let mut m = Thelen2003::new(&self.name, self.max_isometric_force, self.optimal_fiber_length, self.tendon_slack_length, self.pennation_angle_at_optimal);
-        let set = |dst: &mut f64, v: Option<f64>| {
-            if let Some(v) = v {
-                *dst = v;
-            }
-        };
-        set(&mut m.max_contraction_velocity, self.max_contraction_velocity);
-        set(&mut m.fmax_tendon_strain, self.fmax_tendon_strain);
-        set(&mut m.fmax_muscle_strain, self.fmax_muscle_strain);
-        set(&mut m.kshape_active, self.kshape_active);
-        set(&mut m.kshape_passive, self.kshape_passive);
-        set(&mut m.af, self.af);
-        set(&mut m.flen, self.flen);
-        set(&mut m.fv_linear_extrap_threshold, self.fv_linear_extrap_threshold);
-        set(&mut m.maximum_pennation_angle, self.maximum_pennation_angle);
-        set(&mut m.activation_time_constant, self.activation_time_constant);
-        set(&mut m.deactivation_time_constant, self.deactivation_time_constant);
-        set(&mut m.minimum_activation, self.minimum_activation);
+        set_given(&mut m.max_contraction_velocity, self.max_contraction_velocity);
+        set_given(&mut m.fmax_tendon_strain, self.fmax_tendon_strain);
+        set_given(&mut m.fmax_muscle_strain, self.fmax_muscle_strain);
+        set_given(&mut m.kshape_active, self.kshape_active);
+        set_given(&mut m.kshape_passive, self.kshape_passive);
+        set_given(&mut m.af, self.af);
+        set_given(&mut m.flen, self.flen);
+        set_given(&mut m.fv_linear_extrap_threshold, self.fv_linear_extrap_threshold);
+        set_given(&mut m.maximum_pennation_angle, self.maximum_pennation_angle);
+        set_given(&mut m.activation_time_constant, self.activation_time_constant);
+        set_given(&mut m.deactivation_time_constant, self.deactivation_time_constant);
+        set_given(&mut m.minimum_activation, self.minimum_activation);
         if let Some(v) = self.ignore_tendon_compliance {
             m.ignore_tendon_compliance = v;
         }

@@ -1,7 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
 
 /// `shared/data`, found by walking up from this crate (the workspace keeps it at `../shared`).
 /// `None` (and a printed note) when it is not there, so tests can skip instead of failing.
@@ -27,4 +28,33 @@ pub fn fixtures() -> PathBuf {
 /// Relative-plus-absolute closeness: |a - b| <= tol * (1 + max(|a|, |b|)).
 pub fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
+}
+
+/// One sampled state of a reference fixture written by tools/reference: scalar values keyed by
+/// (quantity, name) and indexed values keyed by (quantity, name, index).
+#[derive(Default)]
+pub struct Sample {
+    pub scalar: HashMap<(String, String), f64>,
+    pub indexed: HashMap<(String, String, String), f64>,
+}
+
+/// Read a fixture CSV (`sample,quantity,name,index,value`) into its samples.
+pub fn read_fixture(path: &Path) -> Vec<Sample> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut samples: Vec<Sample> = vec![];
+    for (ln, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f.len(), 5, "{}:{}", path.display(), ln + 1);
+        let k: usize = f[0].parse().unwrap();
+        let v: f64 = f[4].parse().unwrap();
+        while samples.len() <= k {
+            samples.push(Sample::default());
+        }
+        if f[3].is_empty() {
+            samples[k].scalar.insert((f[1].into(), f[2].into()), v);
+        } else {
+            samples[k].indexed.insert((f[1].into(), f[2].into(), f[3].into()), v);
+        }
+    }
+    samples
 }
