@@ -3,6 +3,8 @@
 //! compliant and explicit vs implicit consistency, exact derivatives against finite
 //! differences; activation dynamics; muscle paths (length, speed, moment arms, loads).
 
+mod common;
+
 use cadence_model::activation::{activation_derivative, first_order_activation_derivative, ActivationDynamics};
 use cadence_model::function::Function1;
 use cadence_model::multibody::{joints, Body, Motion, Multibody, GROUND};
@@ -479,25 +481,7 @@ fn two_joint_path_length_moment_arms_and_speed() {
 #[test]
 fn path_loads_through_inverse_dynamics_give_tension_times_moment_arm() {
     // 3-D chain: ball joint then an offset pin, path with a via point on each body.
-    let mut mb = Multibody::new([0.0, -9.81, 0.0]);
-    let id = Transform::identity();
-    let b1 = mb
-        .add_body(
-            Body::new("upper", 3.0, [0.0, -0.2, 0.0], [0.05, 0.01, 0.05, 0.0, 0.0, 0.0]),
-            joints::ball("hip", GROUND, Transform::from_xyz([0.0, 1.0, 0.0], [0.0; 3]), id, 0),
-            vec![
-                joints::coord("rx", Motion::Rotation, [-3.0, 3.0], 0.0),
-                joints::coord("ry", Motion::Rotation, [-3.0, 3.0], 0.0),
-                joints::coord("rz", Motion::Rotation, [-3.0, 3.0], 0.0),
-            ],
-        )
-        .unwrap();
-    mb.add_body(
-        Body::new("lower", 2.0, [0.0, -0.2, 0.0], [0.03, 0.01, 0.03, 0.0, 0.0, 0.0]),
-        joints::pin("knee", b1, Transform::from_xyz([0.0, -0.4, 0.0], [0.1, 0.2, 0.0]), id, 3),
-        vec![joints::coord("knee", Motion::Rotation, [-3.0, 3.0], 0.0)],
-    )
-    .unwrap();
+    let mb = common::ball_pin_chain();
     // A moving point on the lower body (its location slides with the knee angle, as OpenSim's
     // MovingPathPoint for a patellar tendon does) exercises the coordinate-force term.
     let moving = PathPoint::moving(

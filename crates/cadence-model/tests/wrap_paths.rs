@@ -2,33 +2,16 @@
 //! speed and the loads, each against finite differences or its definition, for every wrap shape
 //! and both algorithms.
 
-use cadence_model::multibody::{joints, Body, Motion, Multibody, GROUND};
+mod common;
+
+use cadence_model::multibody::{Multibody, GROUND};
 use cadence_model::path::{GeometryPath, PathPoint, PathWrap};
 use cadence_model::scalar::{Dual, Real};
 use cadence_model::spatial::Transform;
 use cadence_model::wrap::{Quadrant, WrapAlgorithm, WrapMethod, WrapObject, WrapShape};
 
 fn chain() -> Multibody {
-    let mut mb = Multibody::new([0.0, -9.81, 0.0]);
-    let id = Transform::identity();
-    let b1 = mb
-        .add_body(
-            Body::new("upper", 3.0, [0.0, -0.2, 0.0], [0.05, 0.01, 0.05, 0.0, 0.0, 0.0]),
-            joints::ball("hip", GROUND, Transform::from_xyz([0.0, 1.0, 0.0], [0.0; 3]), id, 0),
-            vec![
-                joints::coord("rx", Motion::Rotation, [-3.0, 3.0], 0.0),
-                joints::coord("ry", Motion::Rotation, [-3.0, 3.0], 0.0),
-                joints::coord("rz", Motion::Rotation, [-3.0, 3.0], 0.0),
-            ],
-        )
-        .unwrap();
-    mb.add_body(
-        Body::new("lower", 2.0, [0.0, -0.2, 0.0], [0.03, 0.01, 0.03, 0.0, 0.0, 0.0]),
-        joints::pin("knee", b1, Transform::from_xyz([0.0, -0.4, 0.0], [0.1, 0.2, 0.0]), id, 3),
-        vec![joints::coord("knee", Motion::Rotation, [-3.0, 3.0], 0.0)],
-    )
-    .unwrap();
-    mb
+    common::ball_pin_chain()
 }
 
 fn wrap(name: &str, body: usize, at: [f64; 3], rot: [f64; 3], shape: WrapShape, quadrant: Quadrant) -> PathWrap {
