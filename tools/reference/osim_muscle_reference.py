@@ -1,0 +1,225 @@
+#!/usr/bin/env python3
+"""OpenSim 4.6 reference values for muscle states and forward dynamics with muscles
+(crates/cadence-osim/tests/osim_muscles.rs).
+
+For each model below, with its ConstraintSet, ControllerSet and ProbeSet removed (as in
+osim_paths_reference.py: the comparison is of forces, and leg6dof9musc's patella coupler would
+otherwise make forward dynamics a constrained problem), N_SAMPLES deterministic states are
+sampled with a seeded RNG:
+
+  time          uniform in [0, 1.9] s (Park's CrankTorque is a function of time over 0..1.914 s)
+  q             every coordinate uniform in the middle half of its range (rotations clipped
+                to +-pi first, as in osim_reference.py)
+  qd            uniform in +-0.5 (rad/s or m/s); every joint of these models has u = qdot
+  activation    every muscle's activation state uniform in [0.05, 1]
+  fiber_length  Model::equilibrateMuscles after the pose, speeds and activations are set; in the
+                samples listed in PERTURBED every fibre length is then scaled by a factor uniform
+                in 1 +- PERTURBATION (and set again), so that states away from equilibrium are
+                tested too
+
+Everything is set and read by NAME (OpenSim 4.6 orders its states differently from the file).
+Written to crates/cadence-osim/tests/fixtures/<model>_muscles.csv, columns
+sample,quantity,name,index,value:
+
+  time, q, qd              the state (name = coordinate)
+  activation, fiber_length the muscle states (name = muscle)
+  mt_length, mt_speed      GeometryPath length and lengthening speed (Muscle::getLength,
+                           getLengtheningSpeed)
+  tendon_force, active_fiber_force, passive_fiber_force, fiber_velocity (getFiberVelocity: the
+                           fibre-length state derivative), normalized_fiber_length,
+                           pennation_angle          per muscle, after realizeAcceleration
+  fd_qdd                   forward-dynamics accelerations with every force of the model on
+                           (muscles; Park: springs and crank torque) and gravity (name =
+                           coordinate)
+  tau_muscles              the generalised force all muscles together apply, from OpenSim:
+                           M (qdd_all - qdd_no_muscles), where qdd_no_muscles is the forward
+                           dynamics of the same state with every muscle's appliesForce off (so
+                           the comparison can tell muscle forces from moment arms)
+
+Run from the repository root:  python3 tools/reference/osim_muscle_reference.py [stem ...]
+"""
+
+import csv
+import math
+import os
+import sys
+
+import numpy as np
+import opensim as osim
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
+FIXTURES = os.path.join(ROOT, "crates", "cadence-osim", "tests", "fixtures")
+SHARED = os.path.abspath(os.path.join(ROOT, "..", "shared", "data"))
+
+# (fixture stem, model path, seed)
+MODELS = [
+    ("Pedaling_Model", os.path.join(SHARED, "park2020", "Pedaling_Model.osim"), 301),
+    ("arm26", os.path.join(SHARED, "opensim-models", "arm26.osim"), 302),
+    ("leg6dof9musc", os.path.join(SHARED, "opensim-models", "leg6dof9musc.osim"), 303),
+    ("gait10dof18musc", os.path.join(SHARED, "opensim-models", "gait10dof18musc.osim"), 304),
+    ("subject01_metabolics", os.path.join(SHARED, "opensim-models", "subject01_metabolics.osim"), 305),
+]
+N_SAMPLES = 3
+PERTURBED = (2,)
+PERTURBATION = 0.005
+SPEED = 0.5
+
+
+def load(path, muscles_apply=True):
+    model = osim.Model(path)
+    model.updProbeSet().clearAndDestroy()
+    model.updControllerSet().clearAndDestroy()
+    model.updConstraintSet().clearAndDestroy()
+    if not muscles_apply:
+        for i in range(model.getMuscles().getSize()):
+            model.getMuscles().get(i).set_appliesForce(False)
+    model.finalizeConnections()
+    state = model.initSystem()
+    return model, state
+
+
+def coordinates(model):
+    cs = model.getCoordinateSet()
+    return [cs.get(i) for i in range(cs.getSize())]
+
+
+def muscles_of(model):
+    ms = model.getMuscles()
+    return [ms.get(i) for i in range(ms.getSize())]
+
+
+def set_fiber_length(muscle, state, value):
+    """Through the concrete class: Component::setStateVariableValue changes the state but leaves
+    the muscle's cached length info in place (OpenSim 4.6), so nothing downstream would see it."""
+    for cls in (osim.Millard2012EquilibriumMuscle, osim.Thelen2003Muscle):
+        m = cls.safeDownCast(muscle)
+        if m is not None:
+            m.setFiberLength(state, value)
+            return
+    sys.exit(f"{muscle.getName()}: not a Millard2012 or Thelen2003 muscle")
+
+
+def sample(coords, muscles, rng):
+    t = rng.uniform(0.0, 1.9)
+    q = []
+    for c in coords:
+        lo, hi = c.getRangeMin(), c.getRangeMax()
+        if c.getMotionType() != osim.Coordinate.Translational:
+            lo, hi = max(lo, -math.pi), min(hi, math.pi)
+        # The middle half of the range: at the ends many muscles go slack (zero force, fibre
+        # clamped at its minimum length), which tests little.
+        q.append(rng.uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo)))
+    qd = rng.uniform(-SPEED, SPEED, len(coords))
+    a = rng.uniform(0.05, 1.0, len(muscles))
+    return t, np.array(q), qd, a
+
+
+def set_state(model, state, coords, t, q, qd):
+    state.setTime(t)
+    for c, v, w in zip(coords, q, qd):
+        c.setValue(state, float(v), False)
+        c.setSpeedValue(state, float(w))
+    model.realizeVelocity(state)
+    for c, w in zip(coords, qd):
+        if abs(c.getSpeedValue(state) - w) > 1e-15:
+            sys.exit(f"coordinate {c.getName()}: speed did not take")
+
+
+def accelerations(model, state, coords):
+    model.realizeAcceleration(state)
+    return np.array([c.getAccelerationValue(state) for c in coords])
+
+
+def mass_matrix(model, state, coords):
+    """M in coordinate order (each coordinate's mobility found by name, u = qdot here)."""
+    nu = state.getNU()
+    slots = []
+    for c in coords:
+        saved = state.getU()
+        state.setU(osim.Vector(nu, 0.0))
+        c.setSpeedValue(state, 1.0)
+        u = [state.getU().get(i) for i in range(nu)]
+        state.setU(saved)
+        hits = [i for i, x in enumerate(u) if x == 1.0]
+        if len(hits) != 1:
+            sys.exit(f"cannot locate the mobility of coordinate {c.getName()}")
+        slots.append(hits[0])
+    m = osim.Matrix()
+    model.getMatterSubsystem().calcM(state, m)
+    return np.array([[m.get(i, j) for j in slots] for i in slots])
+
+
+def reference(stem, path, seed):
+    model, state = load(path)
+    passive, pstate = load(path, muscles_apply=False)
+    coords, pcoords = coordinates(model), coordinates(passive)
+    names = [c.getName() for c in coords]
+    if names != [c.getName() for c in pcoords]:
+        sys.exit(f"{stem}: the two copies order their coordinates differently")
+    muscles = muscles_of(model)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for k in range(N_SAMPLES):
+        t, q, qd, act = sample(coords, muscles, rng)
+        set_state(model, state, coords, t, q, qd)
+        for m, a in zip(muscles, act):
+            m.setActivation(state, float(a))
+        model.equilibrateMuscles(state)
+        # equilibrateMuscles leaves the coordinates as they were; check it did.
+        for c, v in zip(coords, q):
+            if c.getValue(state) != v:
+                sys.exit(f"{stem}: equilibrateMuscles moved {c.getName()}")
+        if k in PERTURBED:
+            for m in muscles:
+                lm = m.getFiberLength(state) * (1.0 + rng.uniform(-PERTURBATION, PERTURBATION))
+                set_fiber_length(m, state, lm)
+        qdd = accelerations(model, state, coords)
+        rows.append((k, "time", "", "", t))
+        for i, n in enumerate(names):
+            rows += [(k, "q", n, "", q[i]), (k, "qd", n, "", qd[i]), (k, "fd_qdd", n, "", qdd[i])]
+        for m in muscles:
+            n = m.getName()
+            for quantity, value in (
+                ("activation", m.getActivation(state)),
+                ("fiber_length", m.getFiberLength(state)),
+                ("mt_length", m.getLength(state)),
+                ("mt_speed", m.getLengtheningSpeed(state)),
+                ("tendon_force", m.getTendonForce(state)),
+                ("active_fiber_force", m.getActiveFiberForce(state)),
+                ("passive_fiber_force", m.getPassiveFiberForce(state)),
+                ("fiber_velocity", m.getFiberVelocity(state)),
+                ("normalized_fiber_length", m.getNormalizedFiberLength(state)),
+                ("pennation_angle", m.getPennationAngle(state)),
+            ):
+                rows.append((k, quantity, n, "", value))
+        # The muscles' generalised force: the same state without them.
+        set_state(passive, pstate, pcoords, t, q, qd)
+        qdd0 = accelerations(passive, pstate, pcoords)
+        tau = mass_matrix(model, state, coords) @ (qdd - qdd0)
+        for i, n in enumerate(names):
+            rows.append((k, "tau_muscles", n, "", tau[i]))
+    out = os.path.join(FIXTURES, f"{stem}_muscles.csv")
+    with open(out, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["sample", "quantity", "name", "index", "value"])
+        for r in rows:
+            w.writerow([r[0], r[1], r[2], r[3], repr(float(r[4]))])
+    print(f"{out}: {N_SAMPLES} samples, {len(muscles)} muscles, {len(rows)} values")
+
+
+def main():
+    osim.Logger.removeFileSink()
+    osim.Logger.setLevelString("error")
+    if not os.path.isdir(SHARED):
+        sys.exit(f"shared data not found at {SHARED}")
+    only = sys.argv[1:]
+    os.makedirs(FIXTURES, exist_ok=True)
+    for stem, path, seed in MODELS:
+        if only and stem not in only:
+            continue
+        reference(stem, path, seed)
+
+
+if __name__ == "__main__":
+    main()
