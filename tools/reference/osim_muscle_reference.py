@@ -35,6 +35,13 @@ sample,quantity,name,index,value:
                            M (qdd_all - qdd_no_muscles), where qdd_no_muscles is the forward
                            dynamics of the same state with every muscle's appliesForce off (so
                            the comparison can tell muscle forces from moment arms)
+  ma                       GeometryPath::computeMomentArm (name = muscle, index = coordinate),
+                           where not zero; the script checks that sum F_t * ma reproduces
+                           tau_muscles (it does to about 1e-12 relative). For a wrapped path this
+                           is not -dL/dq of GeometryPath::getLength (see osim_paths_reference.py):
+                           OpenSim 4.6 applies the tension along its segments and tangent points,
+                           which are not length-stationary, so its muscles' generalised forces are
+                           not the gradient of its path length
 
 Run from the repository root:  python3 tools/reference/osim_muscle_reference.py [stem ...]
 """
@@ -199,6 +206,20 @@ def reference(stem, path, seed):
         tau = mass_matrix(model, state, coords) @ (qdd - qdd0)
         for i, n in enumerate(names):
             rows.append((k, "tau_muscles", n, "", tau[i]))
+        # The moment arms through which OpenSim applies the tendon forces (MomentArmSolver);
+        # check that they account for tau_muscles.
+        model.realizeAcceleration(state)
+        forces = [m.getTendonForce(state) for m in muscles]
+        tau_ma = np.zeros(len(coords))
+        for m, f in zip(muscles, forces):
+            for i, c in enumerate(coords):
+                ma = m.getGeometryPath().computeMomentArm(state, c)
+                if ma != 0.0:
+                    rows.append((k, "ma", m.getName(), c.getName(), ma))
+                    tau_ma[i] += f * ma
+        gap = np.abs(tau_ma - tau).max() / max(1.0, np.abs(tau).max())
+        if gap > 1e-9:
+            sys.exit(f"{stem} sample {k}: sum of F_t * computeMomentArm misses tau_muscles by {gap:e}")
     out = os.path.join(FIXTURES, f"{stem}_muscles.csv")
     with open(out, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
