@@ -37,7 +37,7 @@ sample,quantity,name,index,value:
                            the comparison can tell muscle forces from moment arms)
   ma                       GeometryPath::computeMomentArm (name = muscle, index = coordinate),
                            where not zero; the script checks that sum F_t * ma reproduces
-                           tau_muscles (it does to about 1e-12 relative). For a wrapped path this
+                           tau_muscles (measured: to 5e-14 relative). For a wrapped path this
                            is not -dL/dq of GeometryPath::getLength (see osim_paths_reference.py):
                            OpenSim 4.6 applies the tension along its segments and tangent points,
                            which are not length-stationary, so its muscles' generalised forces are
@@ -46,7 +46,6 @@ sample,quantity,name,index,value:
 Run from the repository root:  python3 tools/reference/osim_muscle_reference.py [stem ...]
 """
 
-import csv
 import math
 import os
 import sys
@@ -54,41 +53,14 @@ import sys
 import numpy as np
 import opensim as osim
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-FIXTURES = os.path.join(ROOT, "crates", "cadence-osim", "tests", "fixtures")
-SHARED = os.path.abspath(os.path.join(ROOT, "..", "shared", "data"))
+from osim_fixture import FIXTURES, SHARED_MODELS, coordinates, load, run, write_fixture
 
 # (fixture stem, model path, seed)
-MODELS = [
-    ("Pedaling_Model", os.path.join(SHARED, "park2020", "Pedaling_Model.osim"), 301),
-    ("arm26", os.path.join(SHARED, "opensim-models", "arm26.osim"), 302),
-    ("leg6dof9musc", os.path.join(SHARED, "opensim-models", "leg6dof9musc.osim"), 303),
-    ("gait10dof18musc", os.path.join(SHARED, "opensim-models", "gait10dof18musc.osim"), 304),
-    ("subject01_metabolics", os.path.join(SHARED, "opensim-models", "subject01_metabolics.osim"), 305),
-]
+MODELS = [(stem, path, 301 + i) for i, (stem, path) in enumerate(SHARED_MODELS)]
 N_SAMPLES = 3
 PERTURBED = (2,)
 PERTURBATION = 0.005
 SPEED = 0.5
-
-
-def load(path, muscles_apply=True):
-    model = osim.Model(path)
-    model.updProbeSet().clearAndDestroy()
-    model.updControllerSet().clearAndDestroy()
-    model.updConstraintSet().clearAndDestroy()
-    if not muscles_apply:
-        for i in range(model.getMuscles().getSize()):
-            model.getMuscles().get(i).set_appliesForce(False)
-    model.finalizeConnections()
-    state = model.initSystem()
-    return model, state
-
-
-def coordinates(model):
-    cs = model.getCoordinateSet()
-    return [cs.get(i) for i in range(cs.getSize())]
 
 
 def muscles_of(model):
@@ -221,26 +193,9 @@ def reference(stem, path, seed):
         if gap > 1e-9:
             sys.exit(f"{stem} sample {k}: sum of F_t * computeMomentArm misses tau_muscles by {gap:e}")
     out = os.path.join(FIXTURES, f"{stem}_muscles.csv")
-    with open(out, "w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["sample", "quantity", "name", "index", "value"])
-        for r in rows:
-            w.writerow([r[0], r[1], r[2], r[3], repr(float(r[4]))])
+    write_fixture(out, rows)
     print(f"{out}: {N_SAMPLES} samples, {len(muscles)} muscles, {len(rows)} values")
 
 
-def main():
-    osim.Logger.removeFileSink()
-    osim.Logger.setLevelString("error")
-    if not os.path.isdir(SHARED):
-        sys.exit(f"shared data not found at {SHARED}")
-    only = sys.argv[1:]
-    os.makedirs(FIXTURES, exist_ok=True)
-    for stem, path, seed in MODELS:
-        if only and stem not in only:
-            continue
-        reference(stem, path, seed)
-
-
 if __name__ == "__main__":
-    main()
+    run(MODELS, reference)

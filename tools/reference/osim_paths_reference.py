@@ -29,45 +29,20 @@ Written to crates/cadence-osim/tests/fixtures/<model>_paths.csv:
 Run from the repository root:  python3 tools/reference/osim_paths_reference.py
 """
 
-import csv
 import math
 import os
-import sys
 
 import numpy as np
 import opensim as osim
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-FIXTURES = os.path.join(ROOT, "crates", "cadence-osim", "tests", "fixtures")
-SHARED = os.path.abspath(os.path.join(ROOT, "..", "shared", "data"))
+from osim_fixture import FIXTURES, SHARED, SHARED_MODELS, coordinates, load, run, write_fixture
 PARK_OPTIMUM = os.path.join(SHARED, "park2020", "N31_Equal_Optimal_States.sto")
 
 # (fixture stem, model path, seed, random samples)
-MODELS = [
-    ("Pedaling_Model", os.path.join(SHARED, "park2020", "Pedaling_Model.osim"), 201, 16),
-    ("arm26", os.path.join(SHARED, "opensim-models", "arm26.osim"), 202, 30),
-    ("leg6dof9musc", os.path.join(SHARED, "opensim-models", "leg6dof9musc.osim"), 203, 10),
-    ("gait10dof18musc", os.path.join(SHARED, "opensim-models", "gait10dof18musc.osim"), 204, 10),
-    ("subject01_metabolics", os.path.join(SHARED, "opensim-models", "subject01_metabolics.osim"), 205, 10),
+MODELS = [(stem, path, 201 + i, n) for i, ((stem, path), n) in enumerate(zip(SHARED_MODELS, [16, 30, 10, 10, 10]))] + [
     ("wraps4", os.path.join(FIXTURES, "wraps4.osim"), 206, 40),
 ]
 H = 1e-7
-
-
-def load(path):
-    model = osim.Model(path)
-    model.updProbeSet().clearAndDestroy()
-    model.updControllerSet().clearAndDestroy()
-    model.updConstraintSet().clearAndDestroy()
-    model.finalizeConnections()
-    state = model.initSystem()
-    return model, state
-
-
-def coordinates(model):
-    cs = model.getCoordinateSet()
-    return [cs.get(i) for i in range(cs.getSize())]
 
 
 def random_states(coords, rng, n):
@@ -137,14 +112,7 @@ def reference(stem, path, seed, n_random):
     prescribed = [osim.PrescribedForce.safeDownCast(forces.get(i)) for i in range(forces.getSize())]
     prescribed = [p for p in prescribed if p is not None]
     # The same model without muscles, for the accelerations the other forces produce.
-    passive = osim.Model(path)
-    passive.updProbeSet().clearAndDestroy()
-    passive.updControllerSet().clearAndDestroy()
-    passive.updConstraintSet().clearAndDestroy()
-    for i in range(passive.getMuscles().getSize()):
-        passive.getMuscles().get(i).set_appliesForce(False)
-    passive.finalizeConnections()
-    pstate = passive.initSystem()
+    passive, pstate = load(path, muscles_apply=False)
     pcoords = coordinates(passive)
     rows = []
     for k, (t, q) in enumerate(samples):
@@ -193,25 +161,9 @@ def reference(stem, path, seed, n_random):
             for i in range(v.getSize()):
                 rows.append((k, "prescribed", p.getName(), str(i), v.get(i)))
     out = os.path.join(FIXTURES, f"{stem}_paths.csv")
-    with open(out, "w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["sample", "quantity", "name", "index", "value"])
-        for r in rows:
-            w.writerow([r[0], r[1], r[2], r[3], repr(float(r[4]))])
+    write_fixture(out, rows)
     print(f"{out}: {len(samples)} samples, {len(rows)} values")
 
 
-def main():
-    osim.Logger.removeFileSink()
-    osim.Logger.setLevelString("error")
-    if not os.path.isdir(SHARED):
-        sys.exit(f"shared data not found at {SHARED}")
-    only = sys.argv[1:]
-    for stem, path, seed, n in MODELS:
-        if only and stem not in only:
-            continue
-        reference(stem, path, seed, n)
-
-
 if __name__ == "__main__":
-    main()
+    run(MODELS, reference)

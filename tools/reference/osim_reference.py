@@ -23,7 +23,6 @@ M_q = N^-T M_u N^-1, tau_q = N^-T tau_u, udot = N^-1 (qdd - Ndot u).
 Run from the repository root:  python3 tools/reference/osim_reference.py
 """
 
-import csv
 import math
 import os
 import sys
@@ -31,40 +30,14 @@ import sys
 import numpy as np
 import opensim as osim
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-FIXTURES = os.path.join(ROOT, "crates", "cadence-osim", "tests", "fixtures")
-SHARED = os.path.abspath(os.path.join(ROOT, "..", "shared", "data"))
+from osim_fixture import FIXTURES, SHARED_MODELS, coordinates, load, run, write_fixture
 
 # (fixture stem, model path, seed)
-MODELS = [
-    ("Pedaling_Model", os.path.join(SHARED, "park2020", "Pedaling_Model.osim"), 101),
-    ("arm26", os.path.join(SHARED, "opensim-models", "arm26.osim"), 102),
-    ("leg6dof9musc", os.path.join(SHARED, "opensim-models", "leg6dof9musc.osim"), 103),
-    ("gait10dof18musc", os.path.join(SHARED, "opensim-models", "gait10dof18musc.osim"), 104),
-    ("subject01_metabolics", os.path.join(SHARED, "opensim-models", "subject01_metabolics.osim"), 105),
+MODELS = [(stem, path, 101 + i) for i, (stem, path) in enumerate(SHARED_MODELS)] + [
     ("joints4", os.path.join(FIXTURES, "joints4.osim"), 106),
     ("joints3", os.path.join(FIXTURES, "joints3.osim"), 107),
 ]
 N_RANDOM = 3
-
-
-def load_bare(path):
-    """The model with nothing but bodies, joints and gravity."""
-    model = osim.Model(path)
-    # Probes and controllers refer to forces, so they go first.
-    model.updProbeSet().clearAndDestroy()
-    model.updControllerSet().clearAndDestroy()
-    model.updForceSet().clearAndDestroy()
-    model.updConstraintSet().clearAndDestroy()
-    model.finalizeConnections()
-    state = model.initSystem()
-    return model, state
-
-
-def coordinates(model):
-    cs = model.getCoordinateSet()
-    return [cs.get(i) for i in range(cs.getSize())]
 
 
 def vec(v):
@@ -125,7 +98,8 @@ def sample_states(coords, rng):
 
 
 def reference(stem, path, seed):
-    model, state = load_bare(path)
+    # Nothing but bodies, joints and gravity.
+    model, state = load(path, forces=False)
     matter = model.getMatterSubsystem()
     coords = coordinates(model)
     names = [c.getName() for c in coords]
@@ -183,24 +157,9 @@ def reference(stem, path, seed):
         for i, n in enumerate(names):
             rows.append((k, "fd_qdd", n, "", fd[i]))
     out = os.path.join(FIXTURES, f"{stem}_reference.csv")
-    with open(out, "w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["sample", "quantity", "name", "index", "value"])
-        for r in rows:
-            w.writerow([r[0], r[1], r[2], r[3], repr(float(r[4]))])
+    write_fixture(out, rows)
     print(f"{out}: {len(rows)} values, coordinates {names}")
 
 
-def main():
-    # OpenSim would write opensim.log into each model's folder (shared/ is read-only data).
-    osim.Logger.removeFileSink()
-    osim.Logger.setLevelString("error")
-    if not os.path.isdir(SHARED):
-        sys.exit(f"shared data not found at {SHARED}")
-    os.makedirs(FIXTURES, exist_ok=True)
-    for stem, path, seed in MODELS:
-        reference(stem, path, seed)
-
-
 if __name__ == "__main__":
-    main()
+    run(MODELS, reference)

@@ -174,14 +174,15 @@ fn straight(stem: &str, rel: &str) {
 /// within 1e-5, and forward dynamics with OpenSim's moment arms within 1e-6. With Cadence's
 /// own paths (OpenSim wrap mode) forward dynamics is not, and cannot be: OpenSim 4.6 applies a
 /// wrapped muscle's tension through `computeMomentArm` (the fixture script checks that
-/// sum F_t * computeMomentArm reproduces its generalised forces to 1e-12), which for wrapped
+/// sum F_t * computeMomentArm reproduces its generalised forces to 5e-14), which for wrapped
 /// paths is not -dL/dq of its own `getLength` (the tangent points are not length-stationary,
 /// and with two or more wrap objects some are stale; see tests/osim_paths.rs). Cadence applies
 /// -F_t dL/dq of the length that reproduces `getLength`. Measured on the fixtures: with
 /// Cadence's paths the generalised muscle forces differ by up to 0.12 (Park, knee_angle_l:
 /// -39.5 vs -44.9 N m) and 0.062 (arm26, r_shoulder_elev; TRIlong with three wraps), and the
 /// accelerations by 1.0e-2 (Park) and 3.6e-2 (arm26) relative to max(1, |qdd|); tendon forces
-/// by 1.7e-3 (Park, gasmed_l at 3.5 N, whose two-wrap length is 1.7e-6 off) and 2.2e-4 (arm26).
+/// by 1.7e-3 (Park, gasmed_l at 3.5 N; the two-wrap gasmed lengths are up to 1.7e-6 off) and
+/// 2.2e-4 (arm26).
 /// `bounds` holds those as regression bounds, so a change in the paths shows up here.
 fn wrapped(stem: &str, rel: &str, bounds: &[(&str, f64)]) {
     let Some(w) = compare(stem, rel) else { return };

@@ -1,0 +1,69 @@
+"""What the osim_*_reference.py scripts share: where the data and fixtures are, the fixture CSV
+format (sample,quantity,name,index,value; values as Python reprs) and the command line."""
+
+import csv
+import os
+import sys
+
+import opensim as osim
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
+FIXTURES = os.path.join(ROOT, "crates", "cadence-osim", "tests", "fixtures")
+SHARED = os.path.abspath(os.path.join(ROOT, "..", "shared", "data"))
+
+# The five shared models: (fixture stem, model path).
+SHARED_MODELS = [
+    ("Pedaling_Model", os.path.join(SHARED, "park2020", "Pedaling_Model.osim")),
+    ("arm26", os.path.join(SHARED, "opensim-models", "arm26.osim")),
+    ("leg6dof9musc", os.path.join(SHARED, "opensim-models", "leg6dof9musc.osim")),
+    ("gait10dof18musc", os.path.join(SHARED, "opensim-models", "gait10dof18musc.osim")),
+    ("subject01_metabolics", os.path.join(SHARED, "opensim-models", "subject01_metabolics.osim")),
+]
+
+
+def write_fixture(out, rows):
+    """rows: (sample, quantity, name, index, value) tuples."""
+    with open(out, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["sample", "quantity", "name", "index", "value"])
+        for r in rows:
+            w.writerow([r[0], r[1], r[2], r[3], repr(float(r[4]))])
+
+
+def run(models, reference):
+    """reference(*entry) for every entry of models whose stem (entry[0]) is named on the command
+    line, or for all of them when none is."""
+    # OpenSim would write opensim.log into each model's folder (shared/ is read-only data).
+    osim.Logger.removeFileSink()
+    osim.Logger.setLevelString("error")
+    if not os.path.isdir(SHARED):
+        sys.exit(f"shared data not found at {SHARED}")
+    os.makedirs(FIXTURES, exist_ok=True)
+    only = sys.argv[1:]
+    for entry in models:
+        if not only or entry[0] in only:
+            reference(*entry)
+
+
+def load(path, forces=True, muscles_apply=True):
+    """The model with its ProbeSet, ControllerSet and ConstraintSet removed (probes and
+    controllers refer to forces, so they go first); with forces=False its ForceSet too (bodies,
+    joints and gravity are left); with muscles_apply=False every muscle's appliesForce off."""
+    model = osim.Model(path)
+    model.updProbeSet().clearAndDestroy()
+    model.updControllerSet().clearAndDestroy()
+    if not forces:
+        model.updForceSet().clearAndDestroy()
+    model.updConstraintSet().clearAndDestroy()
+    if not muscles_apply:
+        for i in range(model.getMuscles().getSize()):
+            model.getMuscles().get(i).set_appliesForce(False)
+    model.finalizeConnections()
+    state = model.initSystem()
+    return model, state
+
+
+def coordinates(model):
+    cs = model.getCoordinateSet()
+    return [cs.get(i) for i in range(cs.getSize())]
