@@ -118,6 +118,9 @@ pub enum CostKind {
     Mean,
     /// Plain average over the mesh points (as some published formulations define tracking).
     MeshMean,
+    /// Integral by the trapezoidal rule over the mesh points, whatever the scheme (Park et al.
+    /// 2022 integrate activations this way, `h * trapz(a^3)`, on a backward-Euler mesh).
+    MeshTrapezoid,
 }
 
 #[derive(Clone)]

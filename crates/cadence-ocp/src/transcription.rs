@@ -363,6 +363,10 @@ pub fn transcribe(problem: &Problem, scheme: Scheme, n_mesh: usize, guess: &Traj
                 CostKind::Integral => (quad[p] * hstep, duration_var),
                 CostKind::Mean => (quad[p] / (n_mesh - 1) as f64, None),
                 CostKind::MeshMean => (if is_mesh(p) { 1.0 / n_mesh as f64 } else { 0.0 }, None),
+                CostKind::MeshTrapezoid => {
+                    let w = if !is_mesh(p) { 0.0 } else if p == 0 || p == n_points - 1 { 0.5 } else { 1.0 };
+                    (w * hstep, duration_var)
+                }
             };
             if coef == 0.0 {
                 continue;

@@ -5,7 +5,7 @@
 
 use crate::bike_rider::{self, BikeRiderLayout, BikeRiderParams};
 use crate::formulation::{self, CoordinateActuator, ImplicitOptions, VariableLayout};
-use crate::tracking::{Abscissa, OutputKind, ReferenceSeries, TrackingBlock, TrackingGoal};
+use crate::tracking::{tracking_cost, OutputKind, TrackingGoal};
 use cadence_model::ad::{self, VectorFn};
 use cadence_model::crank::CrankLoad;
 use cadence_model::model::Model;
@@ -354,23 +354,8 @@ pub fn build(params: &BikeRiderParams, task: &CyclingTask) -> Result<CyclingProb
 
     for (i, g) in task.tracking.iter().enumerate() {
         let key = format!("task.tracking[{i}]");
-        let reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, &g.sd_column).map_err(|e| format!("{key}.reference: {e}"))?;
         let (kind, inputs) = tracked_output(&model, &layout, &vars, &problem, &g.output).map_err(|e| format!("{key}.output: {e}"))?;
-        let block = Arc::new(TrackingBlock { model: model.clone(), kind });
-        let (scale, offset, shift, abscissa, revs) = (g.scale, g.offset, g.shift, g.x, task.revolutions);
-        let params: cadence_ocp::ParamFn = Arc::new(move |t: f64| {
-            let (x, period) = match abscissa {
-                Abscissa::TimeS => (t + shift, None),
-                Abscissa::CrankAngleDeg => (360.0 * revs * t / t_end + shift, Some(360.0)),
-            };
-            let (m, sd) = reference.at(x, period);
-            vec![scale * m + offset, scale.abs() * sd]
-        });
-        problem.costs.push(Cost {
-            term: Term::new(format!("tracking {}", g.output), block, inputs).with_params(params),
-            weight: g.weight,
-            kind: CostKind::Mean,
-        });
+        problem.costs.push(tracking_cost(g, &key, &model, kind, inputs, t_end, task.revolutions)?);
     }
 
     let guess = initial_guess(&model, &layout, &vars, &problem, task)?;
@@ -385,7 +370,7 @@ fn tracked_output(model: &Model, layout: &BikeRiderLayout, vars: &VariableLayout
         for (component, axis) in ["x", "y"].iter().enumerate() {
             if name == format!("pedal_force_{axis}_{s}_N") {
                 let lam = vars.lambda.get(side).ok_or("pedal forces need model.pedal = \"constraint\"")?;
-                return Ok((OutputKind::PedalForce { component, lambda_scale: vars.lambda_scale }, vec![VarRef::Control(lam[component])]));
+                return Ok((OutputKind::PedalForce { component, lambda_scale: vars.lambda_scale, sign: -1.0 }, vec![VarRef::Control(lam[component])]));
             }
         }
         if name == format!("pedal_angle_{s}_deg") {

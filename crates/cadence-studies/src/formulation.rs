@@ -80,6 +80,10 @@ pub enum TendonState {
     Rigid,
     /// Compliant tendon: the tension is `f_t F_max`; inputs `q, f_t`.
     Compliant,
+    /// Compliant tendon with the fibre length as the state (OpenSim's Millard and Thelen
+    /// muscles): the tension follows from the tendon length `l_MT - l_M cos(alpha)`; inputs
+    /// `q, l_M`.
+    FiberLength,
 }
 
 /// `F dL/dq` for each spanned coordinate (the muscle's share of the residual, which has the
@@ -97,7 +101,7 @@ impl VectorFn for MuscleMomentBlock {
     fn n_in(&self) -> usize {
         match self.tendon {
             TendonState::Rigid => 2 * self.coords.len() + 1,
-            TendonState::Compliant => self.coords.len() + 1,
+            TendonState::Compliant | TendonState::FiberLength => self.coords.len() + 1,
         }
     }
     fn n_out(&self) -> usize {
@@ -120,6 +124,13 @@ impl VectorFn for MuscleMomentBlock {
                 (kin, f)
             }
             TendonState::Compliant => (mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask)), x[n] * m.max_isometric_force()),
+            TendonState::FiberLength => {
+                let kin = mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask));
+                let l = m.path.length(mb, &kin, &q);
+                // The tension depends on the lengths only; activation and speed are placeholders.
+                let f = m.fiber_length_explicit(T::cst(1.0), l, T::zero(), x[n]).tendon_force;
+                (kin, f)
+            }
         };
         let grad = m.path.length_gradient(mb, &kin, &q);
         for (j, &c) in self.coords.iter().enumerate() {
@@ -173,6 +184,37 @@ impl VectorFn for ActivationBlock {
     }
     fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
         out[0] = self.model.muscles[self.muscle].activation.derivative(x[0], x[1]);
+    }
+}
+
+/// Fibre-length state derivative of one compliant muscle (OpenSim's Millard / Thelen
+/// `fiber_length` state): inputs `q, qdot` of the spanned coordinates, `a`, `l_M`; output the
+/// fibre velocity `dl_M/dt` from the force equilibrium of fibre and tendon.
+pub struct FiberVelocityBlock {
+    pub model: Arc<Model>,
+    pub mask: Vec<bool>,
+    pub muscle: usize,
+    pub coords: Vec<usize>,
+}
+
+impl VectorFn for FiberVelocityBlock {
+    fn n_in(&self) -> usize {
+        2 * self.coords.len() + 2
+    }
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let m = &self.model.muscles[self.muscle];
+        let nq = mb.nq();
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let qd = scatter(nq, &self.coords, &x[n..2 * n]);
+        let kin = mb.kinematics_masked(&q, &qd, &vec![T::zero(); nq], Some(&self.mask));
+        let l = m.path.length(mb, &kin, &q);
+        let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
+        out[0] = m.fiber_length_explicit(x[2 * n], l, v, x[2 * n + 1]).fiber_velocity;
     }
 }
 
@@ -327,6 +369,11 @@ pub struct ImplicitOptions {
     pub activation: [f64; 2],
     pub tendon_force: [f64; 2],
     pub tendon_force_rate: f64,
+    /// Compliant muscles keep OpenSim's state, the fibre length, with its explicit derivative
+    /// (the fibre velocity from the force equilibrium) instead of a normalised tendon-force state
+    /// with an implicit equilibrium residual.
+    pub fiber_length_states: bool,
+    pub fiber_length: [f64; 2],
 }
 
 impl Default for ImplicitOptions {
@@ -343,6 +390,8 @@ impl Default for ImplicitOptions {
             activation: [0.01, 1.0],
             tendon_force: [0.0, 5.0],
             tendon_force_rate: 100.0,
+            fiber_length_states: false,
+            fiber_length: [0.001, 1.0],
         }
     }
 }
@@ -364,6 +413,11 @@ pub struct VariableLayout {
     pub lambda_scale: f64,
     /// One control per actuator of [`ImplicitOptions::actuators`].
     pub actuator_controls: Vec<usize>,
+    /// Fibre-length state per muscle (explicit formulation, compliant muscles only).
+    pub fiber_length: Vec<Option<usize>>,
+    /// Auxiliary control per coordinate holding the muscles' generalised force (explicit
+    /// formulation; `None` for coordinates no muscle spans).
+    pub muscle_generalized_force: Vec<Option<usize>>,
 }
 
 /// The implicit dynamics of `model` as a [`Problem`] with no goals yet.
@@ -385,9 +439,13 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
     for m in &model.muscles {
         lay.a.push(prob.add_state(VarSpec::new(format!("{}_activation", m.name), bounds.activation[0], bounds.activation[1])));
     }
+    let fiber_states = bounds.fiber_length_states;
     for m in &model.muscles {
-        lay.ft.push(m.compliant().then(|| {
+        lay.ft.push((m.compliant() && !fiber_states).then(|| {
             prob.add_state(VarSpec::new(format!("{}_tendon_force", m.name), bounds.tendon_force[0], bounds.tendon_force[1]))
+        }));
+        lay.fiber_length.push((m.compliant() && fiber_states).then(|| {
+            prob.add_state(VarSpec::new(format!("{}_fiber_length", m.name), bounds.fiber_length[0], bounds.fiber_length[1]))
         }));
     }
     for c in &mb.coordinates {
@@ -397,7 +455,7 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
         lay.e.push(prob.add_control(VarSpec::new(format!("{}_excitation", m.name), bounds.activation[0], bounds.activation[1])));
     }
     for m in &model.muscles {
-        lay.dft.push(m.compliant().then(|| {
+        lay.dft.push((m.compliant() && !fiber_states).then(|| {
             prob.add_control(VarSpec::new(format!("{}_tendon_force_rate", m.name), -bounds.tendon_force_rate, bounds.tendon_force_rate))
         }));
     }
@@ -456,6 +514,14 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
         let tendon = if let Some(f) = lay.ft[i] {
             inputs.push(VarRef::State(f));
             TendonState::Compliant
+        } else if let Some(lm) = lay.fiber_length[i] {
+            let mut vin = inputs.clone();
+            vin.extend(st(&pick(&coords, &lay.qd)));
+            vin.extend([VarRef::State(lay.a[i]), VarRef::State(lm)]);
+            let block = Arc::new(FiberVelocityBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone() });
+            prob.dynamics.push(Dynamics { term: Term::new(format!("fiber velocity {}", m.name), block, vin), states: vec![lm] });
+            inputs.push(VarRef::State(lm));
+            TendonState::FiberLength
         } else {
             inputs.extend(st(&pick(&coords, &lay.qd)));
             inputs.push(VarRef::State(lay.a[i]));
@@ -505,6 +571,7 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
                 v
             }
             ForceElement::CoordinateLimitForce(l) => vec![l.coordinate],
+            ForceElement::PrescribedForce(f) => mb.coordinates_moving(f.body),
             ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) => {
                 return Err(format!(
                     "force '{}' is an actuator; the implicit formulation takes actuators through its options (ImplicitOptions::actuators), not from the model's forces yet",
@@ -620,18 +687,21 @@ pub struct CoordinateActuator {
     pub control_bounds: [f64; 2],
 }
 
-/// Explicit dynamics: `qddot = FD(q, qdot, actuator controls)` (with constraint multipliers
-/// eliminated inside when the model has constraints). Inputs: all q, all qdot, then one control
-/// per actuator; outputs: all qddot. One block per point couples every coordinate, which is
-/// what an explicit formulation is; prefer [`implicit_problem`] for large models.
+/// Explicit dynamics: `qddot = FD(q, qdot, applied forces)`, with constraint multipliers
+/// eliminated inside when the model has constraints. Inputs: all q, all qdot, one control per
+/// actuator, then one generalised force per coordinate of `force_coords` (the muscles' share,
+/// computed by separate blocks); outputs: all qddot. The model's passive force elements (springs,
+/// prescribed forces, limit forces, contact) and the crank's resistive torque act inside. One
+/// block per point couples every coordinate, which is what an explicit formulation is.
 pub struct ForwardDynamicsBlock {
     pub model: Arc<Model>,
     pub actuators: Vec<CoordinateActuator>,
+    pub force_coords: Vec<usize>,
 }
 
 impl VectorFn for ForwardDynamicsBlock {
     fn n_in(&self) -> usize {
-        2 * self.model.multibody.nq() + self.actuators.len()
+        2 * self.model.multibody.nq() + self.actuators.len() + self.force_coords.len()
     }
     fn n_out(&self) -> usize {
         self.model.multibody.nq()
@@ -644,36 +714,83 @@ impl VectorFn for ForwardDynamicsBlock {
         for (i, a) in self.actuators.iter().enumerate() {
             tau[a.coordinate] += x[2 * n + i] * a.optimal_force;
         }
+        let k0 = 2 * n + self.actuators.len();
+        for (i, &c) in self.force_coords.iter().enumerate() {
+            tau[c] += x[k0 + i];
+        }
+        let t = T::cst(p[0]);
+        let mut loads = vec![];
+        if !self.model.forces.is_empty() {
+            let kin = mb.kinematics(q, qd, &vec![T::zero(); n]);
+            for f in self.model.forces.iter().filter(|f| !f.is_actuator()) {
+                let applied = f.apply(mb, &kin, q, qd, t, T::zero());
+                for (c, g) in &applied.generalized {
+                    tau[*c] += *g;
+                }
+                loads.extend(applied.loads);
+            }
+        }
         if let Some(crank) = &self.model.crank {
             // Explicit form: the load's inertia is not part of the tree, so only its torque enters.
             let c = crank.coordinate;
-            tau[c] -= crank.load.resistive_torque(T::cst(p[0]), q[c], qd[c]);
+            tau[c] -= crank.load.resistive_torque(t, q[c], qd[c]);
         }
         let qdd = if self.model.constraints.is_empty() {
-            mb.forward_dynamics(q, qd, &tau, &[])
+            mb.forward_dynamics(q, qd, &tau, &loads)
         } else {
-            mb.forward_dynamics_constrained(q, qd, &tau, &[], &self.model.constraints).0
+            mb.forward_dynamics_constrained(q, qd, &tau, &loads, &self.model.constraints).0
         };
         out.copy_from_slice(&qdd);
     }
 }
 
-/// Explicit torque-driven dynamics of `model`: states q, qdot; controls one per actuator.
-/// (Muscles are not included in this form yet.)
-pub fn explicit_torque_problem(
-    model: Arc<Model>,
-    duration: Duration,
-    actuators: Vec<CoordinateActuator>,
-    speed_bound: f64,
-) -> Result<(Problem, VariableLayout), String> {
-    model.validate()?;
-    if !model.muscles.is_empty() {
-        return Err("the explicit torque-driven formulation does not include muscles; use the implicit formulation".into());
+/// Bounds of the explicit formulation's variables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExplicitOptions {
+    /// Coordinate actuators: a control each.
+    pub actuators: Vec<CoordinateActuator>,
+    pub speed: f64,
+    pub activation: [f64; 2],
+    pub excitation: [f64; 2],
+    /// Fibre-length state bounds (m) of compliant muscles.
+    pub fiber_length: [f64; 2],
+    /// Bound (N or N m) of the auxiliary muscle generalised-force variables.
+    pub muscle_generalized_force: f64,
+}
+
+impl Default for ExplicitOptions {
+    fn default() -> Self {
+        ExplicitOptions {
+            actuators: vec![],
+            speed: 50.0,
+            activation: [0.01, 1.0],
+            excitation: [0.01, 1.0],
+            fiber_length: [0.001, 1.0],
+            muscle_generalized_force: 1e5,
+        }
     }
+}
+
+/// Explicit dynamics of `model` as OpenSim computes state derivatives: states q, qdot,
+/// activations and (compliant muscles) fibre lengths; controls excitations and actuator
+/// controls. `dqdot/dt` is forward dynamics with every force of the model.
+///
+/// One auxiliary control per coordinate a muscle spans, `Q_c`, is tied to the muscles'
+/// generalised force by an equality at every point (`Q_c = -sum F_T dL/dq_c`). The solution set
+/// is that of the plain explicit form; the gain is that forward dynamics sees 3 nq inputs instead
+/// of every muscle state, so its exact second derivatives stay cheap.
+pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOptions) -> Result<(Problem, VariableLayout), String> {
+    model.validate()?;
     if let Some(crank) = &model.crank {
         if crank.load.equivalent_inertia() != 0.0 {
             return Err("the explicit formulation needs the crank load's inertia in the crank body; set it to 0 in the load".into());
         }
+    }
+    if let Some(f) = model.forces.iter().find(|f| f.is_actuator()) {
+        return Err(format!(
+            "force '{}' is an actuator; the explicit formulation takes actuators through its options (ExplicitOptions::actuators)",
+            f.name()
+        ));
     }
     let mb = &model.multibody;
     let nq = mb.nq();
@@ -683,22 +800,102 @@ pub fn explicit_torque_problem(
         lay.q.push(prob.add_state(VarSpec::new(c.name.clone(), c.range[0], c.range[1])));
     }
     for c in &mb.coordinates {
-        lay.qd.push(prob.add_state(VarSpec::new(format!("{}_speed", c.name), -speed_bound, speed_bound)));
+        lay.qd.push(prob.add_state(VarSpec::new(format!("{}_speed", c.name), -opts.speed, opts.speed)));
     }
-    let mut controls = vec![];
-    for a in &actuators {
+    for m in &model.muscles {
+        lay.a.push(prob.add_state(VarSpec::new(format!("{}_activation", m.name), opts.activation[0], opts.activation[1])));
+        lay.fiber_length.push(m.compliant().then(|| {
+            prob.add_state(VarSpec::new(format!("{}_fiber_length", m.name), opts.fiber_length[0], opts.fiber_length[1]))
+        }));
+    }
+    for m in &model.muscles {
+        lay.e.push(prob.add_control(VarSpec::new(format!("{}_excitation", m.name), opts.excitation[0], opts.excitation[1])));
+    }
+    for a in &opts.actuators {
         if a.coordinate >= nq {
             return Err(format!("actuator '{}' drives coordinate index {} which does not exist", a.name, a.coordinate));
         }
-        controls.push(prob.add_control(VarSpec::new(a.name.clone(), a.control_bounds[0], a.control_bounds[1])));
+        lay.actuator_controls.push(prob.add_control(VarSpec::new(a.name.clone(), a.control_bounds[0], a.control_bounds[1])));
     }
-    lay.e = controls.clone();
+    let spans: Vec<Vec<usize>> = model.muscles.iter().map(|m| m.path.coordinates_spanned(mb)).collect();
+    let mut force_coords: Vec<usize> = spans.iter().flatten().copied().collect();
+    force_coords.sort_unstable();
+    force_coords.dedup();
+    lay.muscle_generalized_force = vec![None; nq];
+    for &c in &force_coords {
+        let b = opts.muscle_generalized_force;
+        lay.muscle_generalized_force[c] = Some(prob.add_control(VarSpec::new(format!("{}_muscle_force", mb.coordinates[c].name), -b, b)));
+    }
     let st = |v: &[usize]| v.iter().map(|&i| VarRef::State(i)).collect::<Vec<_>>();
+    let pick = |coords: &[usize], v: &[usize]| coords.iter().map(|&c| v[c]).collect::<Vec<usize>>();
+    let aux: Vec<usize> = force_coords.iter().map(|&c| lay.muscle_generalized_force[c].unwrap()).collect();
+
     prob.dynamics.push(Dynamics { term: Term::new("dq/dt", Arc::new(Identity(nq)), st(&lay.qd)), states: lay.q.clone() });
     let mut inputs = st(&lay.q);
     inputs.extend(st(&lay.qd));
-    inputs.extend(controls.iter().map(|&c| VarRef::Control(c)));
-    let block = Arc::new(ForwardDynamicsBlock { model: model.clone(), actuators });
+    inputs.extend(lay.actuator_controls.iter().map(|&c| VarRef::Control(c)));
+    inputs.extend(aux.iter().map(|&c| VarRef::Control(c)));
+    let block = Arc::new(ForwardDynamicsBlock { model: model.clone(), actuators: opts.actuators.clone(), force_coords: force_coords.clone() });
     prob.dynamics.push(Dynamics { term: Term::new("forward dynamics", block, inputs), states: lay.qd.clone() });
+
+    // Muscle states, and each muscle's share of the generalised forces.
+    let mut parts = vec![PathPart {
+        term: Term::new("muscle generalised forces", Arc::new(Identity(aux.len())), aux.iter().map(|&c| VarRef::Control(c)).collect()),
+        rows: (0..aux.len()).collect(),
+        coef: 1.0,
+    }];
+    for (i, m) in model.muscles.iter().enumerate() {
+        let block = Arc::new(ActivationBlock { model: model.clone(), muscle: i });
+        prob.dynamics.push(Dynamics {
+            term: Term::new(format!("activation {}", m.name), block, vec![VarRef::Control(lay.e[i]), VarRef::State(lay.a[i])]),
+            states: vec![lay.a[i]],
+        });
+        let coords = &spans[i];
+        if coords.is_empty() {
+            continue;
+        }
+        let mut inputs = st(&pick(coords, &lay.q));
+        let tendon = if let Some(lm) = lay.fiber_length[i] {
+            let mut vin = inputs.clone();
+            vin.extend(st(&pick(coords, &lay.qd)));
+            vin.extend([VarRef::State(lay.a[i]), VarRef::State(lm)]);
+            let block = Arc::new(FiberVelocityBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone() });
+            prob.dynamics.push(Dynamics { term: Term::new(format!("fiber velocity {}", m.name), block, vin), states: vec![lm] });
+            inputs.push(VarRef::State(lm));
+            TendonState::FiberLength
+        } else {
+            inputs.extend(st(&pick(coords, &lay.qd)));
+            inputs.push(VarRef::State(lay.a[i]));
+            TendonState::Rigid
+        };
+        let block = Arc::new(MuscleMomentBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone(), tendon });
+        let rows = coords.iter().map(|c| force_coords.binary_search(c).unwrap()).collect();
+        parts.push(PathPart { term: Term::new(format!("muscle {}", m.name), block, inputs), rows, coef: 1.0 });
+    }
+    if !aux.is_empty() {
+        prob.path.push(PathConstraint {
+            name: "muscle generalised forces".into(),
+            parts,
+            lower: vec![0.0; aux.len()],
+            upper: vec![0.0; aux.len()],
+            points: Points::All,
+            scale: 1.0,
+        });
+    }
+    Ok((prob, lay))
+}
+
+/// Explicit torque-driven dynamics of `model`: states q, qdot; controls one per actuator.
+pub fn explicit_torque_problem(
+    model: Arc<Model>,
+    duration: Duration,
+    actuators: Vec<CoordinateActuator>,
+    speed_bound: f64,
+) -> Result<(Problem, VariableLayout), String> {
+    if !model.muscles.is_empty() {
+        return Err("the explicit torque-driven formulation does not include muscles; use explicit_problem".into());
+    }
+    let (prob, mut lay) = explicit_problem(model, duration, &ExplicitOptions { actuators, speed: speed_bound, ..Default::default() })?;
+    lay.e = lay.actuator_controls.clone();
     Ok((prob, lay))
 }

@@ -4,4 +4,5 @@
 pub mod bike_rider;
 pub mod cycling;
 pub mod formulation;
+pub mod osim_pedaling;
 pub mod tracking;

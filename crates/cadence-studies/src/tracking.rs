@@ -46,6 +46,18 @@ pub struct TrackingGoal {
     pub shift: f64,
     #[serde(default = "one")]
     pub weight: f64,
+    /// How the squared errors are averaged: over time with the scheme's quadrature (`time`), or
+    /// as a plain mean over the mesh points (`mesh-points`, as Park et al. 2022 do).
+    #[serde(default)]
+    pub average: TrackingAverage,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrackingAverage {
+    #[default]
+    Time,
+    MeshPoints,
 }
 
 fn one() -> f64 {
@@ -139,9 +151,16 @@ impl ReferenceSeries {
 pub enum OutputKind {
     /// The input itself (a state), times `factor` (unit conversion).
     Input { factor: f64 },
-    /// Foot force on the pedal along ground x (`component` 0) or y (1): minus the multiplier,
-    /// times its scale.
-    PedalForce { component: usize, lambda_scale: f64 },
+    /// Pedal force along ground x (`component` 0) or y (1) from a constraint multiplier:
+    /// `sign * multiplier * lambda_scale` (the multiplier is the force on the constraint's first
+    /// body; `sign = -1` turns it into the force on the second).
+    PedalForce { component: usize, lambda_scale: f64, sign: f64 },
+    /// Force of a point-to-point spring on its first body (OpenSim's record values 0 and 1),
+    /// ground x (`component` 0) or y (1); the inputs are the coordinates in `coords`.
+    SpringForce { element: usize, component: usize, coords: Vec<usize> },
+    /// Angle of the vector from the origin of body `from` to the origin of body `to`,
+    /// counterclockwise from ground +x in the x-y plane, times `factor`.
+    SegmentAngle { from: usize, to: usize, coords: Vec<usize>, factor: f64 },
     /// Angle of the body's x axis from ground +x in the sagittal plane, times `factor`; the
     /// inputs are the coordinates in `coords`.
     BodyAngle { body: usize, coords: Vec<usize>, factor: f64 },
@@ -157,13 +176,35 @@ impl TrackingBlock {
     fn output<T: Real>(&self, x: &[T]) -> T {
         match &self.kind {
             OutputKind::Input { factor } => x[0] * *factor,
-            OutputKind::PedalForce { lambda_scale, .. } => -x[0] * *lambda_scale,
+            OutputKind::PedalForce { lambda_scale, sign, .. } => x[0] * (*lambda_scale * *sign),
+            OutputKind::SpringForce { element, component, coords } => {
+                let mb = &self.model.multibody;
+                let q = scatter_coords(mb.nq(), coords, x);
+                let zero = vec![T::zero(); mb.nq()];
+                let cadence_model::force::ForceElement::PointToPointSpring(sp) = &self.model.forces[*element] else {
+                    return T::cst(f64::NAN);
+                };
+                let mask = mb.body_mask(&[sp.body1, sp.body2]);
+                let k = mb.kinematics_masked(&q, &zero, &zero, Some(&mask));
+                let f = sp.force_on_body1(mb, &k).0;
+                if *component == 0 {
+                    f.x()
+                } else {
+                    f.y()
+                }
+            }
+            OutputKind::SegmentAngle { from, to, coords, factor } => {
+                let mb = &self.model.multibody;
+                let q = scatter_coords(mb.nq(), coords, x);
+                let zero = vec![T::zero(); mb.nq()];
+                let mask = mb.body_mask(&[*from, *to]);
+                let k = mb.kinematics_masked(&q, &zero, &zero, Some(&mask));
+                let v = k.pose[*to].pos - k.pose[*from].pos;
+                v.y().atan2(v.x()) * *factor
+            }
             OutputKind::BodyAngle { body, coords, factor } => {
                 let mb = &self.model.multibody;
-                let mut q = vec![T::zero(); mb.nq()];
-                for (j, &c) in coords.iter().enumerate() {
-                    q[c] = x[j];
-                }
+                let q = scatter_coords(mb.nq(), coords, x);
                 let zero = vec![T::zero(); mb.nq()];
                 let mask = mb.body_mask(&[*body]);
                 let k = mb.kinematics_masked(&q, &zero, &zero, Some(&mask));
@@ -175,10 +216,24 @@ impl TrackingBlock {
 
     pub fn n_inputs(&self) -> usize {
         match &self.kind {
-            OutputKind::BodyAngle { coords, .. } => coords.len(),
+            OutputKind::BodyAngle { coords, .. } | OutputKind::SpringForce { coords, .. } | OutputKind::SegmentAngle { coords, .. } => coords.len(),
             _ => 1,
         }
     }
+
+    /// The output's value at `x` (the block's inputs), for reports.
+    pub fn value(&self, x: &[f64]) -> f64 {
+        self.output(x)
+    }
+}
+
+/// Full coordinate vector with the inputs at `coords` and zero elsewhere.
+fn scatter_coords<T: Real>(nq: usize, coords: &[usize], x: &[T]) -> Vec<T> {
+    let mut q = vec![T::zero(); nq];
+    for (j, &c) in coords.iter().enumerate() {
+        q[c] = x[j];
+    }
+    q
 }
 
 impl VectorFn for TrackingBlock {
@@ -192,4 +247,37 @@ impl VectorFn for TrackingBlock {
         let e = (self.output(x) - p[1]) / p[2];
         out[0] = e * e;
     }
+}
+
+/// The cost of one tracking goal: `weight * average of ((y - ref) / sd)^2`, the reference
+/// placed in time (crank-angle references through `360 * revolutions * t / duration`). `key`
+/// names the goal in messages.
+pub fn tracking_cost(
+    g: &TrackingGoal,
+    key: &str,
+    model: &Arc<Model>,
+    kind: OutputKind,
+    inputs: Vec<cadence_ocp::VarRef>,
+    duration: f64,
+    revolutions: f64,
+) -> Result<cadence_ocp::Cost, String> {
+    let reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, &g.sd_column).map_err(|e| format!("{key}.reference: {e}"))?;
+    let block = Arc::new(TrackingBlock { model: model.clone(), kind });
+    let (scale, offset, shift, abscissa) = (g.scale, g.offset, g.shift, g.x);
+    let params: cadence_ocp::ParamFn = Arc::new(move |t: f64| {
+        let (x, period) = match abscissa {
+            Abscissa::TimeS => (t + shift, None),
+            Abscissa::CrankAngleDeg => (360.0 * revolutions * t / duration + shift, Some(360.0)),
+        };
+        let (m, sd) = reference.at(x, period);
+        vec![scale * m + offset, scale.abs() * sd]
+    });
+    Ok(cadence_ocp::Cost {
+        term: cadence_ocp::Term::new(format!("tracking {}", g.output), block, inputs).with_params(params),
+        weight: g.weight,
+        kind: match g.average {
+            TrackingAverage::Time => cadence_ocp::CostKind::Mean,
+            TrackingAverage::MeshPoints => cadence_ocp::CostKind::MeshMean,
+        },
+    })
 }

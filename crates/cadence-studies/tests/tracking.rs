@@ -30,6 +30,7 @@ fn goal(output: &str, reference: PathBuf, weight: f64) -> TrackingGoal {
         offset: 0.0,
         shift: 0.0,
         weight,
+        average: Default::default(),
     }
 }
 
