@@ -3,7 +3,10 @@
 
 mod bench;
 mod inspect;
+mod osim_run;
+mod osim_study;
 mod output;
+mod report;
 mod run;
 mod study;
 
@@ -15,7 +18,8 @@ const USAGE: &str = "\
 cadence - musculoskeletal optimal control by direct collocation
 
 Usage:
-  cadence run <study.toml> [--out DIR]
+  cadence run <study.toml> [--out DIR] [--data DIR]
+  cadence sweep <study.toml> [--out DIR] [--data DIR]
   cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
   cadence inspect <model.osim> [--strict]
   cadence help | --help | -h
@@ -26,7 +30,13 @@ Commands:
           iterations.csv and summary.json into its output folder: --out DIR (relative to
           the working directory) if given, else [output] dir or out/<study file stem>,
           relative to the study file's folder. The study file format is described in
-          docs/study-file.md; examples/pedaling.toml is the demo.
+          docs/study-file.md; examples/pedaling.toml is the demo. A study on an OpenSim
+          model ([model] kind = \"osim\") also writes report.html; its paths that start
+          with $data/ are read from --data DIR (examples/park2022/tracking.toml: --data
+          ../shared/data/park2020).
+  sweep   Run every [[sweep.cases]] of an OpenSim study (each the study with some keys
+          changed) into <out>/<case>/, then write results.csv and report.html (table of
+          all cases, their curves overlaid) into <out>.
   bench model <file.osim> [--repeat K]
           Time loading an OpenSim model (best and median of K runs, default 20).
   bench   Solve the built-in demo (the settings of examples/pedaling.toml) at --nodes
@@ -65,9 +75,12 @@ fn number(v: &str, flag: &str, min: usize) -> Result<usize, String> {
     }
 }
 
-fn cmd_run(args: &[String]) -> ExitCode {
+/// `run` and `sweep`: a study file, `--out DIR`, `--data DIR`.
+fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
+    let cmd = if sweep { "sweep" } else { "run" };
     let mut study: Option<PathBuf> = None;
     let mut out: Option<PathBuf> = None;
+    let mut data: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -79,19 +92,39 @@ fn cmd_run(args: &[String]) -> ExitCode {
                 Ok(v) => out = Some(PathBuf::from(v)),
                 Err(e) => return usage_error(&e),
             },
+            "--data" => match value(&mut it, "--data") {
+                Ok(v) => data = Some(PathBuf::from(v)),
+                Err(e) => return usage_error(&e),
+            },
             s if s.starts_with("--out=") => out = Some(PathBuf::from(&s["--out=".len()..])),
-            s if s.starts_with('-') && s.len() > 1 => return usage_error(&format!("unknown option `{s}` for `cadence run`")),
+            s if s.starts_with("--data=") => data = Some(PathBuf::from(&s["--data=".len()..])),
+            s if s.starts_with('-') && s.len() > 1 => return usage_error(&format!("unknown option `{s}` for `cadence {cmd}`")),
             s => {
                 if study.is_some() {
-                    return usage_error(&format!("unexpected argument `{s}`: `cadence run` takes one study file"));
+                    return usage_error(&format!("unexpected argument `{s}`: `cadence {cmd}` takes one study file"));
                 }
                 study = Some(PathBuf::from(s));
             }
         }
     }
-    match study {
-        Some(p) => run::run(&p, out.as_deref()),
-        None => usage_error("`cadence run` needs a study file: cadence run <study.toml> [--out DIR]"),
+    let Some(p) = study else {
+        return usage_error(&format!("`cadence {cmd}` needs a study file: cadence {cmd} <study.toml> [--out DIR] [--data DIR]"));
+    };
+    if let Some(d) = &data {
+        if !d.is_dir() {
+            eprintln!("error: --data {}: no such folder", d.display());
+            return ExitCode::from(run::EXIT_BAD_INPUT);
+        }
+    }
+    let osim = std::fs::read_to_string(&p).map(|t| osim_study::is_osim_study(&t)).unwrap_or(false);
+    match (osim, sweep) {
+        (true, false) => osim_run::run(&p, out.as_deref(), data.as_deref()),
+        (true, true) => osim_run::sweep(&p, out.as_deref(), data.as_deref()),
+        (false, false) => run::run(&p, out.as_deref()),
+        (false, true) => {
+            eprintln!("error: {}: `cadence sweep` runs studies on OpenSim models ([model] kind = \"osim\") with [[sweep.cases]]", p.display());
+            ExitCode::from(run::EXIT_BAD_INPUT)
+        }
     }
 }
 
@@ -196,7 +229,8 @@ fn main() -> ExitCode {
             println!("cadence {}", env!("CARGO_PKG_VERSION"));
             ExitCode::SUCCESS
         }
-        Some("run") => cmd_run(&args[1..]),
+        Some("run") => cmd_run(&args[1..], false),
+        Some("sweep") => cmd_run(&args[1..], true),
         Some("bench") => cmd_bench(&args[1..]),
         Some("inspect") => cmd_inspect(&args[1..]),
         Some(other) => usage_error(&format!("unknown command `{other}` (expected `run`, `bench` or `inspect`)")),

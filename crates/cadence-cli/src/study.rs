@@ -25,19 +25,21 @@ pub struct Study {
     pub output: OutputSpec,
 }
 
-/// Which model the study uses. Today only the built-in bicycle-rider; an OpenSim model
-/// (`kind = "osim"`, `file = "..."`) is the planned second kind.
+/// Which model the study uses: the built-in bicycle-rider (this module), or an OpenSim model
+/// (`kind = "osim"`, read by `osim_study`, which `cadence run` picks before this loader).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelKind {
     #[default]
     BicycleRider,
+    Osim,
 }
 
 impl ModelKind {
     pub fn name(&self) -> &'static str {
         match self {
             ModelKind::BicycleRider => "bicycle-rider",
+            ModelKind::Osim => "osim",
         }
     }
 }
@@ -196,7 +198,7 @@ impl StudyError {
     }
 
     /// An error about `key` (dotted path), located in `text` where possible.
-    fn at_key(file: &Path, text: &str, key: &str, message: impl Into<String>) -> Self {
+    pub(crate) fn at_key(file: &Path, text: &str, key: &str, message: impl Into<String>) -> Self {
         StudyError {
             file: file.to_path_buf(),
             line: line_of_key(text, key),
@@ -276,7 +278,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
     Ok(study)
 }
 
-fn toml_error(e: toml::de::Error, text: &str, path: &Path) -> StudyError {
+pub(crate) fn toml_error(e: toml::de::Error, text: &str, path: &Path) -> StudyError {
     let mut message = e.message().trim().replace('\n', "; ");
     // Say what Rust's type names mean.
     for (rust, plain) in [
@@ -301,6 +303,9 @@ fn toml_error(e: toml::de::Error, text: &str, path: &Path) -> StudyError {
 
 /// Range checks beyond what the types enforce. Returns the dotted key and the message.
 fn validate(study: &Study) -> Result<(), (String, String)> {
+    if study.model.kind == ModelKind::Osim {
+        return Err(("model.kind".into(), "model.kind = \"osim\" studies are read by the OpenSim study loader (osim_study), not this one".into()));
+    }
     // Library checks whose messages start with "<key> = ..." (model.*, task.*).
     let keyed = |msg: String| -> (String, String) {
         let key = msg.split_whitespace().next().unwrap_or("").trim_end_matches(':').to_string();
@@ -511,8 +516,8 @@ mod tests {
         let s = parse("[model]\nheight_m = 1.7\nkind = \"bicycle-rider\"\nmass_kg = 70\n", Path::new("s.toml")).unwrap();
         assert_eq!(s.model.rider.height_m, 1.7);
         assert_eq!(s.model.rider.mass_kg, 70.0);
-        let e = err("[model]\nkind = \"osim\"\n");
-        assert!(e.message.contains("unknown variant `osim`"), "{e}");
+        let e = err("[model]\nkind = \"opensim\"\n");
+        assert!(e.message.contains("unknown variant `opensim`"), "{e}");
         assert_eq!(e.line, Some(2));
     }
 

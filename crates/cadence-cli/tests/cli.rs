@@ -75,7 +75,13 @@ fn unknown_keys_are_rejected_with_their_path() {
         "[task.load]\nkind = \"constant-power\"\npower_w = 150\npower = 2\n",
         &["key `task.load`", "unknown field `power`"],
     );
-    assert_rejected("unknown_model_kind", "[model]\nkind = \"osim\"\n", &["key `model.kind`", "unknown variant `osim`", "`bicycle-rider`"]);
+    assert_rejected("unknown_model_kind", "[model]\nkind = \"opensim\"\n", &["key `model.kind`", "unknown variant `opensim`", "`bicycle-rider`", "`osim`"]);
+    assert_rejected("osim_without_file", "[model]\nkind = \"osim\"\n", &["missing field `file`"]);
+    assert_rejected(
+        "osim_data_without_flag",
+        "[model]\nkind = \"osim\"\nfile = \"$data/m.osim\"\n[task]\nduration_s = 1.0\ncrank_coordinate = \"c\"\n[task.guess]\nkind = \"static\"\nstates = \"s.sto\"\ncontrols = \"c.sto\"\n",
+        &["key `model.file`", "pass --data DIR"],
+    );
 }
 
 #[test]

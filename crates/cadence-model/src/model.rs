@@ -48,6 +48,16 @@ impl Muscle {
             MuscleModel::Thelen2003(m) => !m.ignore_tendon_compliance,
         }
     }
+    /// Make the tendon rigid (OpenSim's `ignore_tendon_compliance = true`).
+    pub fn set_rigid_tendon(&mut self) -> Result<(), String> {
+        match &mut self.model {
+            MuscleModel::DeGrooteFregly2016(m) => m.ignore_tendon_compliance = true,
+            MuscleModel::Millard2012(m) => **m = m.modified(|p| p.ignore_tendon_compliance = true).map_err(|e| format!("'{}': {e}", self.name))?,
+            MuscleModel::Thelen2003(m) => m.ignore_tendon_compliance = true,
+        }
+        Ok(())
+    }
+
     /// Rigid-tendon force state at a muscle-tendon length and lengthening speed.
     pub fn rigid<T: Real>(&self, a: T, l_mt: T, v_mt: T) -> MuscleOutput<T> {
         match &self.model {

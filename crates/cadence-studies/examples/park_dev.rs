@@ -10,7 +10,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(31);
     let d = PathBuf::from("/work/shared/data/park2020");
-    let spec = OsimModelSpec { file: d.join("Pedaling_Model.osim"), wrap: WrapChoice::Geodesic, muscles: MuscleChoice::AsFile, springs_to_constraints: vec![] };
+    let spec = OsimModelSpec { file: d.join("Pedaling_Model.osim"), wrap: WrapChoice::Geodesic, muscles: MuscleChoice::AsFile, springs_to_constraints: vec![], rigid_tendons: false };
     let (osim, model) = load_model(&spec).unwrap();
     let b = |v: &str, lo: f64, hi: f64| BoundSpec { variables: v.into(), lower: lo, upper: hi };
     let pi = std::f64::consts::PI;
@@ -19,7 +19,8 @@ fn main() {
         reference: d.join("tracking_data.csv"),
         x_column: "crank_angle_deg".into(),
         mean_column: mean.into(),
-        sd_column: sd.into(),
+        sd_column: Some(sd.into()),
+        sd: None,
         x: Abscissa::CrankAngleDeg,
         scale,
         offset,
@@ -41,6 +42,7 @@ fn main() {
         crank_coordinate: "crank_angle".into(),
         revolutions: 1.0,
         crank_start_rad: 0.0,
+        periodic: true,
         periodic_controls: true,
         bounds: vec![
             b("hip_flexion_r", -2.0944, 2.0944),

@@ -39,6 +39,9 @@ pub struct OsimModelSpec {
     /// points (ground x and y directions): the pedal as a closed loop instead of a stiff spring.
     #[serde(default)]
     pub springs_to_constraints: Vec<String>,
+    /// Make every tendon rigid (OpenSim's `ignore_tendon_compliance`).
+    #[serde(default)]
+    pub rigid_tendons: bool,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -184,7 +187,10 @@ pub struct OsimPedalingTask {
     /// Crank angle at the first node (rad).
     #[serde(default)]
     pub crank_start_rad: f64,
-    /// Excitations (and the implicit form's other controls) equal at the first and last node.
+    /// Every state equal at the first and last node (the crank `revolutions` turns further).
+    #[serde(default = "yes")]
+    pub periodic: bool,
+    /// Excitations equal at the first and last node.
     #[serde(default = "yes")]
     pub periodic_controls: bool,
     #[serde(default)]
@@ -231,6 +237,11 @@ pub fn load_model(spec: &OsimModelSpec) -> Result<(cadence_osim::OsimModel, Mode
     if spec.muscles == MuscleChoice::Degroote {
         model.muscles = model.muscles.iter().map(cadence_model::muscle::convert::replace_with_degroote).collect();
     }
+    if spec.rigid_tendons {
+        for m in &mut model.muscles {
+            m.set_rigid_tendon()?;
+        }
+    }
     for name in &spec.springs_to_constraints {
         let k = model
             .forces
@@ -251,27 +262,17 @@ pub fn load_model(spec: &OsimModelSpec) -> Result<(cadence_osim::OsimModel, Mode
     Ok((osim, model))
 }
 
-/// `*` glob match.
+/// Glob match: `*` any run of characters, `?` exactly one.
 fn glob(pattern: &str, name: &str) -> bool {
-    let parts: Vec<&str> = pattern.split('*').collect();
-    if parts.len() == 1 {
-        return pattern == name;
-    }
-    let mut rest = name;
-    for (i, p) in parts.iter().enumerate() {
-        if i == 0 {
-            let Some(r) = rest.strip_prefix(p) else { return false };
-            rest = r;
-        } else if i == parts.len() - 1 {
-            return rest.ends_with(p);
-        } else {
-            match rest.find(p) {
-                Some(j) => rest = &rest[j + p.len()..],
-                None => return false,
-            }
+    fn m(p: &[u8], n: &[u8]) -> bool {
+        match p.first() {
+            None => n.is_empty(),
+            Some(b'*') => (0..=n.len()).any(|k| m(&p[1..], &n[k..])),
+            Some(b'?') => !n.is_empty() && m(&p[1..], &n[1..]),
+            Some(c) => n.first() == Some(c) && m(&p[1..], &n[1..]),
         }
     }
-    true
+    m(pattern.as_bytes(), name.as_bytes())
 }
 
 /// Build the problem for `task` on `model`.
@@ -370,8 +371,11 @@ pub fn build(osim: cadence_osim::OsimModel, model: Model, task: &OsimPedalingTas
 
     // Periodicity: states return to their start, the crank `revolutions` turns further.
     let sweep = 2.0 * PI * task.revolutions;
-    let mut periodic: Vec<(VarRef, f64, String)> =
-        (0..problem.states.len()).map(|i| (VarRef::State(i), if i == vars.q[crank] { sweep } else { 0.0 }, problem.states[i].name.clone())).collect();
+    let mut periodic: Vec<(VarRef, f64, String)> = if task.periodic {
+        (0..problem.states.len()).map(|i| (VarRef::State(i), if i == vars.q[crank] { sweep } else { 0.0 }, problem.states[i].name.clone())).collect()
+    } else {
+        vec![]
+    };
     if task.periodic_controls {
         // Only the excitations: every other control (accelerations, muscle generalised forces,
         // multipliers, tendon-force rates) is fixed by the states and excitations at a node, so
@@ -398,7 +402,7 @@ pub fn build(osim: cadence_osim::OsimModel, model: Model, task: &OsimPedalingTas
         problem.costs.push(cost);
         tracked.push((g.clone(), Arc::new(TrackingBlock { model: model.clone(), kind }), inputs));
     }
-    let guess = guess_from_files(&osim, &model, &vars, &problem, &task.guess, task.duration_s)?;
+    let guess = trajectory_from_files(&osim, &model, &vars, &problem, &task.guess, task.duration_s)?;
     Ok(OsimPedalingProblem { model, osim, vars, problem, guess, task: task.clone(), tracked })
 }
 
@@ -478,7 +482,7 @@ fn state_column<'t>(table: &'t cadence_osim::Table, osim: &cadence_osim::OsimMod
 /// files cannot give is derived so the guess is consistent: muscle generalised forces from the
 /// states (explicit form), accelerations by differencing speeds, tendon forces from the fibre
 /// lengths, multipliers from the pedal geometry (implicit form).
-fn guess_from_files(
+pub fn trajectory_from_files(
     osim: &cadence_osim::OsimModel,
     model: &Arc<Model>,
     vars: &VariableLayout,
@@ -635,7 +639,14 @@ pub struct OsimOutputs {
 }
 
 impl OsimPedalingProblem {
-    /// Outputs at the trajectory's points (`mesh_only`: skip Hermite-Simpson midpoints).
+    /// A trajectory read from OpenSim states and controls files (a published optimum to
+    /// compare with), at the files' own rows.
+    pub fn read_trajectory(&self, states: &Path, controls: &Path) -> Result<Trajectory, String> {
+        let spec = GuessSpec { kind: GuessKind::File, states: states.to_path_buf(), controls: controls.to_path_buf() };
+        trajectory_from_files(&self.osim, &self.model, &self.vars, &self.problem, &spec, self.task.duration_s)
+    }
+
+    /// Outputs at the trajectory's points.
     pub fn outputs(&self, traj: &Trajectory) -> OsimOutputs {
         let mb = &self.model.multibody;
         let mut labels = vec!["time".to_string()];
@@ -741,5 +752,7 @@ mod tests {
         assert!(glob("knee*_r", "knee_angle_r"));
         assert!(!glob("knee*_r", "knee_angle_l"));
         assert!(!glob("hip_flexion_r", "hip_flexion_r_speed"));
+        assert!(glob("hip_flexion_?", "hip_flexion_l"));
+        assert!(!glob("hip_flexion_?", "hip_flexion_l_speed"));
     }
 }

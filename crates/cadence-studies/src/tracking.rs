@@ -33,7 +33,12 @@ pub struct TrackingGoal {
     pub reference: PathBuf,
     pub x_column: String,
     pub mean_column: String,
-    pub sd_column: String,
+    /// Column of standard deviations; without one, `sd` is used at every point.
+    #[serde(default)]
+    pub sd_column: Option<String>,
+    /// Constant standard deviation (the error's unit) when there is no `sd_column`.
+    #[serde(default)]
+    pub sd: Option<f64>,
     #[serde(default = "default_abscissa")]
     pub x: Abscissa,
     /// The reference value used is `scale * mean + offset` (units, sign conventions, offsets).
@@ -58,6 +63,8 @@ pub enum TrackingAverage {
     #[default]
     Time,
     MeshPoints,
+    /// The time integral (no division by the duration), as Moco's tracking goals.
+    Integral,
 }
 
 fn one() -> f64 {
@@ -76,8 +83,24 @@ pub struct ReferenceSeries {
 }
 
 impl ReferenceSeries {
-    /// Read the three columns from a CSV (header row, comma-separated) or OpenSim storage file.
-    pub fn load(path: &Path, x: &str, mean: &str, sd: &str) -> Result<Self, String> {
+    /// Read the columns from a CSV (header row, comma-separated) or OpenSim storage file; `sd`
+    /// is a column name or a constant.
+    pub fn load(path: &Path, x: &str, mean: &str, sd: Result<&str, f64>) -> Result<Self, String> {
+        let (sd, constant) = match sd {
+            Ok(c) => (c, None),
+            Err(v) => (mean, Some(v)),
+        };
+        let mut r = Self::load_columns(path, x, mean, sd)?;
+        if let Some(v) = constant {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("sd = {v} must be a positive number"));
+            }
+            r.sd.iter_mut().for_each(|s| *s = v);
+        }
+        Ok(r)
+    }
+
+    fn load_columns(path: &Path, x: &str, mean: &str, sd: &str) -> Result<Self, String> {
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let cols: Vec<Vec<f64>> = if ext == "sto" || ext == "mot" {
             let t = cadence_osim::read_storage(path).map_err(|e| e.to_string())?;
@@ -122,8 +145,10 @@ impl ReferenceSeries {
         if let Some(i) = (1..xs.len()).find(|&i| !(xs[i] > xs[i - 1])) {
             return Err(format!("{}: column '{x}' must increase strictly (row {} is {} after {})", path.display(), i + 1, xs[i], xs[i - 1]));
         }
-        if let Some(i) = s.iter().position(|v| !(*v > 0.0 && v.is_finite())) {
-            return Err(format!("{}: column '{sd}' must be positive, row {} is {}", path.display(), i + 1, s[i]));
+        if sd != mean {
+            if let Some(i) = s.iter().position(|v| !(*v > 0.0 && v.is_finite())) {
+                return Err(format!("{}: column '{sd}' must be positive, row {} is {}", path.display(), i + 1, s[i]));
+            }
         }
         if let Some(i) = m.iter().position(|v| !v.is_finite()) {
             return Err(format!("{}: column '{mean}' row {} is not finite", path.display(), i + 1));
@@ -261,7 +286,12 @@ pub fn tracking_cost(
     duration: f64,
     revolutions: f64,
 ) -> Result<cadence_ocp::Cost, String> {
-    let reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, &g.sd_column).map_err(|e| format!("{key}.reference: {e}"))?;
+    let sd = match (&g.sd_column, g.sd) {
+        (Some(c), None) => Ok(c.as_str()),
+        (None, Some(v)) => Err(v),
+        _ => return Err(format!("{key}: give either sd_column or sd")),
+    };
+    let reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, sd).map_err(|e| format!("{key}.reference: {e}"))?;
     let block = Arc::new(TrackingBlock { model: model.clone(), kind });
     let (scale, offset, shift, abscissa) = (g.scale, g.offset, g.shift, g.x);
     let params: cadence_ocp::ParamFn = Arc::new(move |t: f64| {
@@ -278,6 +308,7 @@ pub fn tracking_cost(
         kind: match g.average {
             TrackingAverage::Time => cadence_ocp::CostKind::Mean,
             TrackingAverage::MeshPoints => cadence_ocp::CostKind::MeshMean,
+            TrackingAverage::Integral => cadence_ocp::CostKind::Integral,
         },
     })
 }
