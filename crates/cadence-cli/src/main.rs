@@ -2,6 +2,7 @@
 //! summarise an OpenSim model (`cadence inspect`).
 
 mod bench;
+mod bench_park;
 mod inspect;
 mod osim_run;
 mod osim_study;
@@ -20,6 +21,7 @@ cadence - musculoskeletal optimal control by direct collocation
 Usage:
   cadence run <study.toml> [--out DIR] [--data DIR]
   cadence sweep <study.toml> [--out DIR] [--data DIR]
+  cadence bench park2022 [--data DIR] [--no-moco] [--park-study] [--json]
   cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
   cadence inspect <model.osim> [--strict]
   cadence help | --help | -h
@@ -37,6 +39,12 @@ Commands:
   sweep   Run every [[sweep.cases]] of an OpenSim study (each the study with some keys
           changed) into <out>/<case>/, then write results.csv and report.html (table of
           all cases, their curves overlaid) into <out>.
+  bench park2022 [--data DIR] [--no-moco] [--park-study] [--json]
+          Solve examples/park2022/moco_formulation.toml (Park's model, the problem
+          tools/bench/moco_park2022.py gives Moco) and, where the opensim Python
+          package is installed, the same problem in Moco 4.6 in the same run; print
+          both times and their ratio. --park-study also times Park's own formulation
+          (examples/park2022/tracking.toml). --data defaults to ../shared/data/park2020.
   bench model <file.osim> [--repeat K]
           Time loading an OpenSim model (best and median of K runs, default 20).
   bench   Solve the built-in demo (the settings of examples/pedaling.toml) at --nodes
@@ -129,6 +137,23 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
 }
 
 fn cmd_bench(args: &[String]) -> ExitCode {
+    if args.first().map(String::as_str) == Some("park2022") {
+        let mut b = bench_park::ParkBenchArgs { data: None, moco: true, park_study: false, json: false };
+        let mut it = args[1..].iter();
+        while let Some(a) = it.next() {
+            match a.as_str() {
+                "--data" => match value(&mut it, "--data") {
+                    Ok(v) => b.data = Some(PathBuf::from(v)),
+                    Err(e) => return usage_error(&e),
+                },
+                "--no-moco" => b.moco = false,
+                "--park-study" => b.park_study = true,
+                "--json" => b.json = true,
+                s => return usage_error(&format!("unknown argument `{s}` for `cadence bench park2022`")),
+            }
+        }
+        return bench_park::bench_park2022(&b);
+    }
     if args.first().map(String::as_str) == Some("model") {
         // `cadence bench model <file.osim> [--repeat K]`
         let mut file = None;

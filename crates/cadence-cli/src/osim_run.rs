@@ -36,7 +36,9 @@ pub struct OsimSummary {
     pub status: String,
     pub status_message: String,
     pub success: bool,
+    /// Iterations and solve time over every stage (one, or two with `[polish]`).
     pub iterations: usize,
+    pub stages: Vec<Stage>,
     pub objective: f64,
     /// Park 2022's two normalisations: `code_form` is the objective as his code computes it,
     /// `paper_activation` / `paper_tracking` the terms as the paper reports them.
@@ -60,6 +62,30 @@ pub struct OsimSummary {
     pub cores: usize,
     pub warnings: Vec<String>,
     pub files: BTreeMap<String, String>,
+}
+
+/// One solver run of a case.
+#[derive(Clone, Debug, Serialize)]
+pub struct Stage {
+    pub backend: String,
+    pub hessian: String,
+    pub status: String,
+    pub iterations: usize,
+    pub objective: f64,
+    pub solve_time_s: f64,
+}
+
+impl Stage {
+    fn of(sol: &OcpSolution, opts: &cadence_nlp::SolverOptions) -> Stage {
+        Stage {
+            backend: format!("{:?}", opts.backend).to_lowercase(),
+            hessian: format!("{:?}", opts.hessian).to_lowercase(),
+            status: status_name(&sol.status),
+            iterations: sol.iterations,
+            objective: sol.objective,
+            solve_time_s: sol.timing.total_s,
+        }
+    }
 }
 
 /// What one solve produced.
@@ -105,14 +131,30 @@ pub fn solve_case(loaded: &LoadedOsimStudy, out_dir: &Path, case: Option<&str>, 
         println!("{}", progress_header());
     }
     let mut log: Vec<Iteration> = vec![];
-    let sol = tr.solve(&s.solver, &mut |it: &Iteration| {
+    let mut progress = |it: &Iteration| {
         if !quiet {
             println!("{}", progress_line(it));
             let _ = std::io::stdout().flush();
         }
         log.push(it.clone());
         true
-    });
+    };
+    let first = tr.solve(&s.solver, &mut progress);
+    let mut stages = vec![Stage::of(&first, &s.solver)];
+    let sol = match &s.polish {
+        None => first,
+        Some(opts) => {
+            if !quiet {
+                println!("  polish: from the first solve's result ({}, {} iterations, {:.2} s)", status_name(&first.status), first.iterations, first.timing.total_s);
+            }
+            let tr2 = transcribe(&problem.problem, s.mesh.scheme, s.mesh.nodes, &first.trajectory)?;
+            let second = tr2.solve(opts, &mut progress);
+            stages.push(Stage::of(&second, opts));
+            second
+        }
+    };
+    let total_iterations: usize = stages.iter().map(|s| s.iterations).sum();
+    let total_time: f64 = stages.iter().map(|s| s.solve_time_s).sum();
     let outputs = problem.outputs(&sol.trajectory);
     let forms = problem.objective_forms(&sol.terms, s.mesh.nodes);
     // Fits at the mesh points (Hermite-Simpson midpoints carry no tracking term).
@@ -145,7 +187,8 @@ pub fn solve_case(loaded: &LoadedOsimStudy, out_dir: &Path, case: Option<&str>, 
         status: status_name(&sol.status),
         status_message: sol.status.describe(),
         success: sol.status.is_success(),
-        iterations: sol.iterations,
+        iterations: total_iterations,
+        stages,
         objective: sol.objective,
         objective_forms: forms,
         terms: sol.terms.iter().cloned().collect(),
@@ -153,7 +196,7 @@ pub fn solve_case(loaded: &LoadedOsimStudy, out_dir: &Path, case: Option<&str>, 
         tracking,
         max_violation: sol.max_violation,
         worst_constraint: sol.worst_constraint.clone(),
-        solve_time_s: sol.timing.total_s,
+        solve_time_s: total_time,
         build_time_s,
         timing: (&sol.timing).into(),
         problem_size: sol.size,
@@ -270,6 +313,11 @@ fn print_result(s: &OsimSummary) {
     println!("Results");
     row("status", format!("{} - {}", s.status, s.status_message));
     row("iterations", s.iterations.to_string());
+    if s.stages.len() > 1 {
+        for (k, st) in s.stages.iter().enumerate() {
+            row(&format!("  stage {}", k + 1), format!("{} {} Hessian: {}, {} iterations, {:.2} s, objective {:.6}", st.backend, st.hessian, st.status, st.iterations, st.solve_time_s, st.objective));
+        }
+    }
     row("objective (Park's code form)", format!("{:.6}", s.objective_forms.code_form));
     row("  activation term", format!("{:.6}", s.objective_forms.effort));
     row("  tracking term", format!("{:.6}", s.objective_forms.tracking));

@@ -68,6 +68,10 @@ pub struct OsimStudy {
     pub mesh: MeshSpec,
     #[serde(default)]
     pub solver: SolverOptions,
+    /// A second solve from the first one's result with these options (for example an exact
+    /// Hessian after a limited-memory start); the result is the second solve's.
+    #[serde(default)]
+    pub polish: Option<SolverOptions>,
     #[serde(default)]
     pub output: OutputSpec,
     #[serde(default)]
@@ -155,6 +159,12 @@ pub fn parse(text: &str, path: &Path, data: Option<&Path>) -> Result<LoadedOsimS
     }
     if let Some(p) = st.solver.problems().into_iter().next() {
         return Err(err(&format!("solver.{}", p.split_whitespace().next().unwrap_or("")), format!("solver.{p}")));
+    }
+    if let Some(p) = st.polish.as_ref().and_then(|o| o.problems().into_iter().next()) {
+        return Err(err(&format!("polish.{}", p.split_whitespace().next().unwrap_or("")), format!("polish.{p}")));
+    }
+    if let Some(b) = st.polish.as_ref().map(|o| o.backend).filter(|b| !cadence_nlp::backend_available(*b)) {
+        return Err(err("polish.backend", format!("polish.backend = {b:?} is not available in this build: rebuild with `--features ipopt` or use \"ripopt\"")));
     }
     if !cadence_nlp::backend_available(st.solver.backend) {
         return Err(err("solver.backend", "solver.backend = \"ipopt\" is not available in this build: rebuild with `--features ipopt` or use \"ripopt\"".into()));

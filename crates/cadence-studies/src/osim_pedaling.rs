@@ -602,18 +602,54 @@ pub fn trajectory_from_files(
                 }
             }
         }
-        // Multipliers of constraints that replaced springs: the spring force they stand for
-        // is unknown here, so start from zero force (units of lambda_scale).
-        for lam in vars.lambda.iter().flatten() {
-            controls[k][*lam] = 0.0;
-        }
     }
-    // Accelerations (implicit form): central differences of the speeds.
-    for (c, &acc) in vars.qdd.iter().enumerate() {
+    // Accelerations (where they are variables): forward dynamics at each row with the muscle
+    // forces of the guessed states, so the equations of motion hold at the guess; constraint
+    // multipliers from the same solve.
+    if !vars.qdd.is_empty() {
         for k in 0..n {
-            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-            let v = |j: usize| states[j][vars.qd[c]];
-            controls[k][acc] = (v(b) - v(a)) / (time[b] - time[a]);
+            let q: Vec<f64> = vars.q.iter().map(|&i| states[k][i]).collect();
+            let qd: Vec<f64> = vars.qd.iter().map(|&i| states[k][i]).collect();
+            let kin = mb.kinematics(&q, &qd, &vec![0.0; nq]);
+            let mut tau = vec![0.0; nq];
+            for (m, muscle) in model.muscles.iter().enumerate() {
+                let l = muscle.path.length(mb, &kin, &q);
+                let a = states[k][vars.a[m]];
+                let f = if let Some(lm) = vars.fiber_length.get(m).copied().flatten() {
+                    muscle.fiber_length_explicit(a, l, 0.0, states[k][lm]).tendon_force
+                } else if let Some(ft) = vars.ft.get(m).copied().flatten() {
+                    states[k][ft] * muscle.max_isometric_force()
+                } else {
+                    muscle.rigid(a, l, muscle.path.lengthening_speed(mb, &kin, &q, &qd)).tendon_force
+                };
+                let g = muscle.path.length_gradient(mb, &kin, &q);
+                for c in 0..nq {
+                    tau[c] -= f * g[c];
+                }
+            }
+            let block = formulation::ForwardDynamicsBlock { model: model.clone(), actuators: vec![], force_coords: (0..nq).collect() };
+            let mut x = q.clone();
+            x.extend(&qd);
+            x.extend(&tau);
+            let mut qdd = vec![0.0; nq];
+            ad::values(&block, &x, &[time[k]], &mut qdd);
+            for (c, &acc) in vars.qdd.iter().enumerate() {
+                controls[k][acc] = qdd[c];
+            }
+            if !model.constraints.is_empty() {
+                let mut loads = vec![];
+                for f in model.forces.iter().filter(|f| !f.is_actuator()) {
+                    let applied = f.apply(mb, &kin, &q, &qd, time[k], 0.0);
+                    for (c, g) in &applied.generalized {
+                        tau[*c] += *g;
+                    }
+                    loads.extend(applied.loads);
+                }
+                let (_, lambda) = mb.forward_dynamics_constrained(&q, &qd, &tau, &loads, &model.constraints);
+                for (j, &l) in vars.lambda.iter().flatten().enumerate() {
+                    controls[k][l] = lambda[j] / vars.lambda_scale;
+                }
+            }
         }
     }
     Ok(Trajectory {
