@@ -1,0 +1,85 @@
+//! OpenSim-model studies through the `cadence` binary, on Park 2022's files
+//! (../shared/data/park2020): `run` with `--data`, the files it writes, `sweep` and its table.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_cadence");
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn park_data() -> Option<PathBuf> {
+    let d = repo().join("../shared/data/park2020");
+    if d.join("Pedaling_Model.osim").is_file() {
+        Some(d)
+    } else {
+        eprintln!("../shared/data/park2020 not found: skipping this test");
+        None
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cadence-park-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(BIN).args(args).output().expect("cannot start the cadence binary");
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+/// The benchmark problem (Moco's formulation) solved from the command line: converges, and
+/// summary.json, states.sto and report.html say so.
+#[test]
+fn moco_formulation_runs_and_writes_its_files() {
+    let Some(d) = park_data() else { return };
+    let out = scratch("moco");
+    let study = repo().join("examples/park2022/moco_formulation.toml");
+    let (code, stdout, stderr) = run(&["run", study.to_str().unwrap(), "--data", d.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["success"], true);
+    let obj = s["objective"].as_f64().unwrap();
+    // Measured: 0.177182 (56 iterations). Park's optimum is the guess and the tracking target,
+    // so the optimum stays close to it: tracking and effort both of order 0.1.
+    assert!((obj - 0.1775).abs() < 2e-3, "objective {obj}");
+    assert!(s["max_violation"].as_f64().unwrap() < 1e-6);
+    let states = std::fs::read_to_string(out.join("states.sto")).unwrap();
+    assert!(states.contains("gasmed_r_activation"));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("Park 2022 N31 optimum"), "the [report] overlay is drawn");
+    assert!(html.matches("<svg").count() >= 32 + 18, "one plot per tracked output and per muscle");
+}
+
+/// A two-case sweep (mesh sizes) writes one folder per case, results.csv with both rows and the
+/// combined report; bad case keys are refused before anything is solved.
+#[test]
+fn sweep_runs_every_case_and_tabulates_them() {
+    let Some(d) = park_data() else { return };
+    let dir = scratch("sweep");
+    let base = std::fs::read_to_string(repo().join("examples/park2022/moco_formulation.toml")).unwrap();
+    let study = dir.join("sweep.toml");
+    let text = base + "\n[[sweep.cases]]\nname = \"N11\"\nset = { \"mesh.nodes\" = 11 }\n[[sweep.cases]]\nname = \"N16\"\nset = { \"mesh.nodes\" = 16 }\n";
+    std::fs::write(&study, &text).unwrap();
+    let out = dir.join("out");
+    let (code, stdout, stderr) = run(&["sweep", study.to_str().unwrap(), "--data", d.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(rows[1].starts_with("N11,11,") && rows[1].contains(",Optimal,"), "{csv}");
+    assert!(rows[2].starts_with("N16,16,") && rows[2].contains(",Optimal,"), "{csv}");
+    assert!(out.join("N11/summary.json").is_file() && out.join("N16/report.html").is_file());
+    assert!(std::fs::read_to_string(out.join("report.html")).unwrap().contains("<table>"));
+
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, text.replace("\"mesh.nodes\" = 16", "\"mesh.nodes.x\" = 16")).unwrap();
+    let (code, _, stderr) = run(&["sweep", bad.to_str().unwrap(), "--data", d.to_str().unwrap(), "--out", dir.join("bad").to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("sweep case 'N16'") && stderr.contains("mesh.nodes.x"), "{stderr}");
+    assert!(!dir.join("bad/N11").exists(), "nothing may be solved when a case is bad");
+}
