@@ -5,32 +5,36 @@
 //! File paths are relative to the study file's folder, or start with `$data/` to name a file in
 //! the folder given by `--data DIR`, which keeps shared data out of the repository.
 
-use crate::study::{MeshSpec, OutputSpec, StudyError};
+use crate::study::{KindFilter, MeshSpec, ModelKind, OutputSpec, StudyError};
 use cadence_nlp::SolverOptions;
-use cadence_studies::osim_pedaling::{MuscleChoice, OsimModelSpec, OsimPedalingTask, WrapChoice};
+use cadence_studies::osim_pedaling::{OsimModelSpec, OsimPedalingTask};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-/// `[model]` of an OpenSim study.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// `[model]` of an OpenSim study: `kind = "osim"` and the keys of [`OsimModelSpec`] side by
+/// side (read as the built-in rider's `[model]` is, see `study::KindFilter`).
+#[derive(Clone, Debug, PartialEq)]
 pub struct OsimModelTable {
-    pub kind: OsimKind,
-    pub file: PathBuf,
-    #[serde(default)]
-    pub wrap: WrapChoice,
-    #[serde(default)]
-    pub muscles: MuscleChoice,
-    #[serde(default)]
-    pub springs_to_constraints: Vec<String>,
-    #[serde(default)]
-    pub rigid_tendons: bool,
+    pub kind: ModelKind,
+    pub spec: OsimModelSpec,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum OsimKind {
-    Osim,
+impl<'de> Deserialize<'de> for OsimModelTable {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = OsimModelTable;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table with `kind` and the model's keys")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<OsimModelTable, A::Error> {
+                let mut kind = None;
+                let spec = OsimModelSpec::deserialize(serde::de::value::MapAccessDeserializer::new(KindFilter { inner: map, kind: &mut kind }))?;
+                Ok(OsimModelTable { kind: kind.unwrap_or(ModelKind::Osim), spec })
+            }
+        }
+        d.deserialize_map(V)
+    }
 }
 
 /// `[report]`: a reference solution to overlay on the plots (for example a published optimum).
@@ -98,8 +102,7 @@ pub struct LoadedOsimStudy {
 
 impl LoadedOsimStudy {
     pub fn model_spec(&self) -> OsimModelSpec {
-        let m = &self.study.model;
-        OsimModelSpec { file: m.file.clone(), wrap: m.wrap, muscles: m.muscles, springs_to_constraints: m.springs_to_constraints.clone(), rigid_tendons: m.rigid_tendons }
+        self.study.model.spec.clone()
     }
 
     /// `--out` if given, else `[output] dir` or `out/<stem>` next to the study file.
@@ -141,7 +144,7 @@ pub fn parse(text: &str, path: &Path, data: Option<&Path>) -> Result<LoadedOsimS
         }
     };
     let st = &mut loaded.study;
-    st.model.file = resolve("model.file", &st.model.file)?;
+    st.model.spec.file = resolve("model.file", &st.model.spec.file)?;
     st.task.guess.states = resolve("task.guess.states", &st.task.guess.states)?;
     st.task.guess.controls = resolve("task.guess.controls", &st.task.guess.controls)?;
     for g in &mut st.task.tracking {

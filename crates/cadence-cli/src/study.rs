@@ -109,9 +109,9 @@ impl<'de> Visitor<'de> for ModelVisitor {
 }
 
 /// A map that hides its `kind` entry (storing its value) and passes every other entry on.
-struct KindFilter<'k, A> {
-    inner: A,
-    kind: &'k mut Option<ModelKind>,
+pub(crate) struct KindFilter<'k, A> {
+    pub(crate) inner: A,
+    pub(crate) kind: &'k mut Option<ModelKind>,
 }
 
 impl<'de, A: MapAccess<'de>> MapAccess<'de> for KindFilter<'_, A> {

@@ -17,6 +17,20 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
+    /// A trajectory of `problem`'s states and controls (named as the problem names them), with
+    /// no parameters.
+    pub fn for_problem(problem: &crate::Problem, time: Vec<f64>, states: Vec<Vec<f64>>, controls: Vec<Vec<f64>>) -> Self {
+        Trajectory {
+            time,
+            states,
+            controls,
+            parameters: vec![],
+            state_names: problem.states.iter().map(|s| s.name.clone()).collect(),
+            control_names: problem.controls.iter().map(|s| s.name.clone()).collect(),
+            parameter_names: vec![],
+        }
+    }
+
     /// States and controls at `t`, linearly interpolated; held constant outside the time range.
     pub fn interpolate(&self, t: f64) -> (Vec<f64>, Vec<f64>) {
         let n = self.time.len();

@@ -523,15 +523,7 @@ pub fn initial_guess(model: &Model, layout: &BikeRiderLayout, vars: &VariableLay
             }
         }
     }
-    Ok(Trajectory {
-        time: (0..n).map(|i| i as f64 * dt).collect(),
-        states,
-        controls,
-        parameters: vec![],
-        state_names: problem.states.iter().map(|s| s.name.clone()).collect(),
-        control_names: problem.controls.iter().map(|s| s.name.clone()).collect(),
-        parameter_names: vec![],
-    })
+    Ok(Trajectory::for_problem(problem, (0..n).map(|i| i as f64 * dt).collect(), states, controls))
 }
 
 /// Per-point derived quantities for `outputs.csv`.

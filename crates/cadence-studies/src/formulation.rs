@@ -139,18 +139,36 @@ impl VectorFn for MuscleMomentBlock {
     }
 }
 
-/// Compliant-tendon equilibrium residual; inputs `q, qdot` (spanned), `a, f_t, df_t`.
-pub struct MuscleEquilibriumBlock {
+/// What a compliant muscle's state block computes from `q, qdot` of the spanned coordinates
+/// and its activation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CompliantMuscleOutput {
+    /// Tendon-force state (implicit, De Groote 2016): further inputs `f_t, df_t`; output the
+    /// fibre-tendon force equilibrium residual.
+    EquilibriumResidual,
+    /// Fibre-length state (OpenSim's Millard / Thelen `fiber_length`): further input `l_M`;
+    /// output the fibre velocity `dl_M/dt` from the force equilibrium.
+    FiberVelocity,
+}
+
+/// One compliant muscle's state equation; inputs `q, qdot` (spanned), `a`, then the state
+/// inputs of `output`.
+pub struct CompliantMuscleBlock {
     pub model: Arc<Model>,
     /// Bodies this block needs (see `Multibody::kinematics_masked`).
     pub mask: Vec<bool>,
     pub muscle: usize,
     pub coords: Vec<usize>,
+    pub output: CompliantMuscleOutput,
 }
 
-impl VectorFn for MuscleEquilibriumBlock {
+impl VectorFn for CompliantMuscleBlock {
     fn n_in(&self) -> usize {
-        2 * self.coords.len() + 3
+        2 * self.coords.len()
+            + match self.output {
+                CompliantMuscleOutput::EquilibriumResidual => 3,
+                CompliantMuscleOutput::FiberVelocity => 2,
+            }
     }
     fn n_out(&self) -> usize {
         1
@@ -165,7 +183,11 @@ impl VectorFn for MuscleEquilibriumBlock {
         let kin = mb.kinematics_masked(&q, &qd, &vec![T::zero(); nq], Some(&self.mask));
         let l = m.path.length(mb, &kin, &q);
         let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
-        out[0] = m.compliant_implicit(x[2 * n], l, v, x[2 * n + 1], x[2 * n + 2]).equilibrium_residual;
+        let a = x[2 * n];
+        out[0] = match self.output {
+            CompliantMuscleOutput::EquilibriumResidual => m.compliant_implicit(a, l, v, x[2 * n + 1], x[2 * n + 2]).equilibrium_residual,
+            CompliantMuscleOutput::FiberVelocity => m.fiber_length_explicit(a, l, v, x[2 * n + 1]).fiber_velocity,
+        };
     }
 }
 
@@ -184,37 +206,6 @@ impl VectorFn for ActivationBlock {
     }
     fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
         out[0] = self.model.muscles[self.muscle].activation.derivative(x[0], x[1]);
-    }
-}
-
-/// Fibre-length state derivative of one compliant muscle (OpenSim's Millard / Thelen
-/// `fiber_length` state): inputs `q, qdot` of the spanned coordinates, `a`, `l_M`; output the
-/// fibre velocity `dl_M/dt` from the force equilibrium of fibre and tendon.
-pub struct FiberVelocityBlock {
-    pub model: Arc<Model>,
-    pub mask: Vec<bool>,
-    pub muscle: usize,
-    pub coords: Vec<usize>,
-}
-
-impl VectorFn for FiberVelocityBlock {
-    fn n_in(&self) -> usize {
-        2 * self.coords.len() + 2
-    }
-    fn n_out(&self) -> usize {
-        1
-    }
-    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
-        let n = self.coords.len();
-        let mb = &self.model.multibody;
-        let m = &self.model.muscles[self.muscle];
-        let nq = mb.nq();
-        let q = scatter(nq, &self.coords, &x[..n]);
-        let qd = scatter(nq, &self.coords, &x[n..2 * n]);
-        let kin = mb.kinematics_masked(&q, &qd, &vec![T::zero(); nq], Some(&self.mask));
-        let l = m.path.length(mb, &kin, &q);
-        let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
-        out[0] = m.fiber_length_explicit(x[2 * n], l, v, x[2 * n + 1]).fiber_velocity;
     }
 }
 
@@ -518,7 +509,7 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
             let mut vin = inputs.clone();
             vin.extend(st(&pick(&coords, &lay.qd)));
             vin.extend([VarRef::State(lay.a[i]), VarRef::State(lm)]);
-            let block = Arc::new(FiberVelocityBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone() });
+            let block = Arc::new(CompliantMuscleBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone(), output: CompliantMuscleOutput::FiberVelocity });
             prob.dynamics.push(Dynamics { term: Term::new(format!("fiber velocity {}", m.name), block, vin), states: vec![lm] });
             inputs.push(VarRef::State(lm));
             TendonState::FiberLength
@@ -533,7 +524,7 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
             let mut inputs = st(&pick(&coords, &lay.q));
             inputs.extend(st(&pick(&coords, &lay.qd)));
             inputs.extend([VarRef::State(lay.a[i]), VarRef::State(f), VarRef::Control(df)]);
-            let block = Arc::new(MuscleEquilibriumBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords });
+            let block = Arc::new(CompliantMuscleBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords, output: CompliantMuscleOutput::EquilibriumResidual });
             prob.path.push(PathConstraint::single(
                 Term::new(format!("equilibrium {}", m.name), block, inputs),
                 vec![0.0],
@@ -859,7 +850,7 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
             let mut vin = inputs.clone();
             vin.extend(st(&pick(coords, &lay.qd)));
             vin.extend([VarRef::State(lay.a[i]), VarRef::State(lm)]);
-            let block = Arc::new(FiberVelocityBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone() });
+            let block = Arc::new(CompliantMuscleBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone(), output: CompliantMuscleOutput::FiberVelocity });
             prob.dynamics.push(Dynamics { term: Term::new(format!("fiber velocity {}", m.name), block, vin), states: vec![lm] });
             inputs.push(VarRef::State(lm));
             TendonState::FiberLength

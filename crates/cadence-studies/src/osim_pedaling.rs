@@ -652,15 +652,7 @@ pub fn trajectory_from_files(
             }
         }
     }
-    Ok(Trajectory {
-        time,
-        states,
-        controls,
-        parameters: vec![],
-        state_names: problem.states.iter().map(|s| s.name.clone()).collect(),
-        control_names: problem.controls.iter().map(|s| s.name.clone()).collect(),
-        parameter_names: vec![],
-    })
+    Ok(Trajectory::for_problem(problem, time, states, controls))
 }
 
 /// Values along a trajectory: each tracked output with its reference mean and SD, and each
