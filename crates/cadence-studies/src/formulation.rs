@@ -501,25 +501,8 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
         if coords.is_empty() {
             continue;
         }
-        let mut inputs = st(&pick(&coords, &lay.q));
-        let tendon = if let Some(f) = lay.ft[i] {
-            inputs.push(VarRef::State(f));
-            TendonState::Compliant
-        } else if let Some(lm) = lay.fiber_length[i] {
-            let mut vin = inputs.clone();
-            vin.extend(st(&pick(&coords, &lay.qd)));
-            vin.extend([VarRef::State(lay.a[i]), VarRef::State(lm)]);
-            let block = Arc::new(CompliantMuscleBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone(), output: CompliantMuscleOutput::FiberVelocity });
-            prob.dynamics.push(Dynamics { term: Term::new(format!("fiber velocity {}", m.name), block, vin), states: vec![lm] });
-            inputs.push(VarRef::State(lm));
-            TendonState::FiberLength
-        } else {
-            inputs.extend(st(&pick(&coords, &lay.qd)));
-            inputs.push(VarRef::State(lay.a[i]));
-            TendonState::Rigid
-        };
-        let block = Arc::new(MuscleMomentBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone(), tendon });
-        parts.push(PathPart { term: Term::new(format!("muscle {}", m.name), block, inputs), rows: coords.clone(), coef: 1.0 });
+        let term = muscle_moment_term(&mut prob, &model, &lay, i, &coords);
+        parts.push(PathPart { term, rows: coords.clone(), coef: 1.0 });
         if let (Some(f), Some(df)) = (lay.ft[i], lay.dft[i]) {
             let mut inputs = st(&pick(&coords, &lay.q));
             inputs.extend(st(&pick(&coords, &lay.qd)));
@@ -630,6 +613,34 @@ pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &Implicit
         }
     }
     Ok((prob, lay))
+}
+
+/// The term `F_T dL/dq` of muscle `i` over `coords`, reading the muscle's tendon state as the
+/// layout holds it (tendon force, fibre length, or none for a rigid tendon). A fibre-length
+/// state gets its rate, the fibre velocity, added to the problem's dynamics here.
+fn muscle_moment_term(prob: &mut Problem, model: &Arc<Model>, lay: &VariableLayout, i: usize, coords: &[usize]) -> Term {
+    let mb = &model.multibody;
+    let m = &model.muscles[i];
+    let q: Vec<VarRef> = coords.iter().map(|&c| VarRef::State(lay.q[c])).collect();
+    let qd: Vec<VarRef> = coords.iter().map(|&c| VarRef::State(lay.qd[c])).collect();
+    let mut inputs = q.clone();
+    let tendon = if let Some(f) = lay.ft.get(i).copied().flatten() {
+        inputs.push(VarRef::State(f));
+        TendonState::Compliant
+    } else if let Some(lm) = lay.fiber_length.get(i).copied().flatten() {
+        let mut vin = [q, qd].concat();
+        vin.extend([VarRef::State(lay.a[i]), VarRef::State(lm)]);
+        let block = Arc::new(CompliantMuscleBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.to_vec(), output: CompliantMuscleOutput::FiberVelocity });
+        prob.dynamics.push(Dynamics { term: Term::new(format!("fiber velocity {}", m.name), block, vin), states: vec![lm] });
+        inputs.push(VarRef::State(lm));
+        TendonState::FiberLength
+    } else {
+        inputs.extend(qd);
+        inputs.push(VarRef::State(lay.a[i]));
+        TendonState::Rigid
+    };
+    let block = Arc::new(MuscleMomentBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.to_vec(), tendon });
+    Term::new(format!("muscle {}", m.name), block, inputs)
 }
 
 /// Bodies a muscle's path needs.
@@ -818,7 +829,6 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
         lay.muscle_generalized_force[c] = Some(prob.add_control(VarSpec::new(format!("{}_muscle_force", mb.coordinates[c].name), -b, b)));
     }
     let st = |v: &[usize]| v.iter().map(|&i| VarRef::State(i)).collect::<Vec<_>>();
-    let pick = |coords: &[usize], v: &[usize]| coords.iter().map(|&c| v[c]).collect::<Vec<usize>>();
     let aux: Vec<usize> = force_coords.iter().map(|&c| lay.muscle_generalized_force[c].unwrap()).collect();
 
     prob.dynamics.push(Dynamics { term: Term::new("dq/dt", Arc::new(Identity(nq)), st(&lay.qd)), states: lay.q.clone() });
@@ -845,23 +855,9 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
         if coords.is_empty() {
             continue;
         }
-        let mut inputs = st(&pick(coords, &lay.q));
-        let tendon = if let Some(lm) = lay.fiber_length[i] {
-            let mut vin = inputs.clone();
-            vin.extend(st(&pick(coords, &lay.qd)));
-            vin.extend([VarRef::State(lay.a[i]), VarRef::State(lm)]);
-            let block = Arc::new(CompliantMuscleBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone(), output: CompliantMuscleOutput::FiberVelocity });
-            prob.dynamics.push(Dynamics { term: Term::new(format!("fiber velocity {}", m.name), block, vin), states: vec![lm] });
-            inputs.push(VarRef::State(lm));
-            TendonState::FiberLength
-        } else {
-            inputs.extend(st(&pick(coords, &lay.qd)));
-            inputs.push(VarRef::State(lay.a[i]));
-            TendonState::Rigid
-        };
-        let block = Arc::new(MuscleMomentBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.clone(), tendon });
+        let term = muscle_moment_term(&mut prob, &model, &lay, i, coords);
         let rows = coords.iter().map(|c| force_coords.binary_search(c).unwrap()).collect();
-        parts.push(PathPart { term: Term::new(format!("muscle {}", m.name), block, inputs), rows, coef: 1.0 });
+        parts.push(PathPart { term, rows, coef: 1.0 });
     }
     if !aux.is_empty() {
         prob.path.push(PathConstraint {
