@@ -20,7 +20,7 @@ cadence - musculoskeletal optimal control by direct collocation
 
 Usage:
   cadence run <study.toml> [--out DIR] [--data DIR]
-  cadence sweep <study.toml> [--out DIR] [--data DIR]
+  cadence sweep <study.toml> [--out DIR] [--data DIR] [--cases A,B,...]
   cadence bench park2022 [--data DIR] [--no-moco] [--park-study] [--json]
   cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
   cadence inspect <model.osim> [--strict]
@@ -38,7 +38,7 @@ Commands:
           ../shared/data/park2020).
   sweep   Run every [[sweep.cases]] of an OpenSim study (each the study with some keys
           changed) into <out>/<case>/, then write results.csv and report.html (table of
-          all cases, their curves overlaid) into <out>.
+          all cases, their curves overlaid) into <out>. --cases runs only the named cases.
   bench park2022 [--data DIR] [--no-moco] [--park-study] [--json]
           Solve examples/park2022/moco_formulation.toml (Park's model, the problem
           tools/bench/moco_park2022.py gives Moco) and, where the opensim Python
@@ -89,6 +89,7 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
     let mut study: Option<PathBuf> = None;
     let mut out: Option<PathBuf> = None;
     let mut data: Option<PathBuf> = None;
+    let mut only: Option<Vec<String>> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -102,6 +103,10 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
             },
             "--data" => match value(&mut it, "--data") {
                 Ok(v) => data = Some(PathBuf::from(v)),
+                Err(e) => return usage_error(&e),
+            },
+            "--cases" if sweep => match value(&mut it, "--cases") {
+                Ok(v) => only = Some(v.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect()),
                 Err(e) => return usage_error(&e),
             },
             s if s.starts_with("--out=") => out = Some(PathBuf::from(&s["--out=".len()..])),
@@ -127,7 +132,7 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
     let osim = std::fs::read_to_string(&p).map(|t| osim_study::is_osim_study(&t)).unwrap_or(false);
     match (osim, sweep) {
         (true, false) => osim_run::run(&p, out.as_deref(), data.as_deref()),
-        (true, true) => osim_run::sweep(&p, out.as_deref(), data.as_deref()),
+        (true, true) => osim_run::sweep(&p, out.as_deref(), data.as_deref(), only.as_deref()),
         (false, false) => run::run(&p, out.as_deref()),
         (false, true) => {
             eprintln!("error: {}: `cadence sweep` runs studies on OpenSim models ([model] kind = \"osim\") with [[sweep.cases]]", p.display());

@@ -367,7 +367,7 @@ pub fn run(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> ExitCo
 
 /// `cadence sweep`: every case of `[sweep]`, each into `<out>/<case>/`, then results.csv and
 /// report.html in `<out>`. Exit 0 only when every case converged.
-pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> ExitCode {
+pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: Option<&[String]>) -> ExitCode {
     let base = match load(study_path, data) {
         Ok(l) => l,
         Err(e) => {
@@ -380,9 +380,15 @@ pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> Exit
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     let root = base.output_dir(out);
+    if let Some(names) = only {
+        if let Some(n) = names.iter().find(|n| !base.study.sweep.cases.iter().any(|c| &c.name == *n)) {
+            eprintln!("error: --cases: the study has no sweep case '{n}'");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    }
     // Every case must parse before anything is solved.
     let mut cases = vec![];
-    for c in &base.study.sweep.cases {
+    for c in base.study.sweep.cases.iter().filter(|c| only.is_none_or(|names| names.contains(&c.name))) {
         if c.name.is_empty() || c.name.contains(['/', '\\']) || c.name.starts_with('.') {
             eprintln!("error: {}: sweep case name '{}' must be a plain folder name", study_path.display(), c.name);
             return ExitCode::from(EXIT_BAD_INPUT);
