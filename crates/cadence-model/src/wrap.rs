@@ -38,11 +38,13 @@
 //!   loop passes changes.
 //!
 //! Measured against OpenSim 4.6 (`crates/cadence-osim/tests/osim_paths.rs`): with `OpenSim`,
-//! wrapped lengths agree to 1.6e-5 (Park 2020), 1.5e-4 (arm26, one triple-wrap sample; 95 % of
-//! samples 7e-6) and 3.3e-6 (a test model with every object type and quadrant). With
-//! `Geodesic`, single-wrap lengths differ from 4.6 by up to 7.8e-5 (Park) and 1.6e-4 (arm26)
-//! because 4.6 does not refine single-wrap tangent points, and multi-wrap lengths agree to
-//! 5e-7 with OpenSim's own geometry recomputed from fresh tangent points.
+//! wrapped lengths agree to 1.6e-5 (Park 2020), 4.2e-5 (arm26; multi-wrap TRIlong 7.4e-6) and
+//! 3.3e-6 (a test model with every object type and quadrant). With `Geodesic`, single-wrap
+//! lengths differ from 4.6 by up to 7.8e-5 (Park) and 1.6e-4 (arm26's BRA) because 4.6 does not
+//! refine single-wrap tangent points: 4.6 is the longer one, and the geodesic equals the
+//! shortest path found independently (to 6e-16; `tools/reference/cylinder_shortest_path.py`).
+//! Multi-wrap lengths agree with OpenSim's own geometry recomputed from fresh tangent points to
+//! 5e-7 (Park) and 3.4e-5 (arm26's TRIlong).
 //!
 //! # Differentiability
 //!

@@ -205,10 +205,15 @@ fn arm26_paths_match_opensim() {
         p,
         &[
             (Geodesic, "length straight", 1e-9),
+            // BRA over the TRI cylinder: OpenSim 4.6 is up to 1.61e-4 longer than the shortest
+            // path (sample 0: 0.1473527 vs 0.1473290 m), because it does not refine single-wrap
+            // tangent points; the geodesic is the shortest path (to 6e-16, found independently
+            // by tools/reference/cylinder_shortest_path.py, which also shows that OpenSim's own
+            // tangency loop, forced by a second wrap object, gets within 2.2e-7 of it).
             (Geodesic, "length wrapped single", 2e-4),
             (Geodesic, "length wrapped multi", 1e-4),
             (OpenSim, "length wrapped single", 1e-4),
-            (OpenSim, "length wrapped multi", 2e-4),
+            (OpenSim, "length wrapped multi", 1e-4),
         ],
     );
 }
