@@ -74,6 +74,14 @@ fn default_abscissa() -> Abscissa {
     Abscissa::TimeS
 }
 
+/// Where a reference's standard deviations come from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Sd<'a> {
+    Column(&'a str),
+    /// The same SD at every point (for example 1, to track in the output's own units).
+    Constant(f64),
+}
+
 /// A loaded reference: abscissa, mean and SD, sorted by abscissa.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceSeries {
@@ -83,12 +91,11 @@ pub struct ReferenceSeries {
 }
 
 impl ReferenceSeries {
-    /// Read the columns from a CSV (header row, comma-separated) or OpenSim storage file; `sd`
-    /// is a column name or a constant.
-    pub fn load(path: &Path, x: &str, mean: &str, sd: Result<&str, f64>) -> Result<Self, String> {
+    /// Read the columns from a CSV (header row, comma-separated) or OpenSim storage file.
+    pub fn load(path: &Path, x: &str, mean: &str, sd: Sd) -> Result<Self, String> {
         let (sd, constant) = match sd {
-            Ok(c) => (c, None),
-            Err(v) => (mean, Some(v)),
+            Sd::Column(c) => (c, None),
+            Sd::Constant(v) => (mean, Some(v)),
         };
         let mut r = Self::load_columns(path, x, mean, sd)?;
         if let Some(v) = constant {
@@ -287,8 +294,8 @@ pub fn tracking_cost(
     revolutions: f64,
 ) -> Result<cadence_ocp::Cost, String> {
     let sd = match (&g.sd_column, g.sd) {
-        (Some(c), None) => Ok(c.as_str()),
-        (None, Some(v)) => Err(v),
+        (Some(c), None) => Sd::Column(c.as_str()),
+        (None, Some(v)) => Sd::Constant(v),
         _ => return Err(format!("{key}: give either sd_column or sd")),
     };
     let reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, sd).map_err(|e| format!("{key}.reference: {e}"))?;

@@ -4,7 +4,7 @@ use cadence_ocp::assembly::derivative_errors;
 use cadence_ocp::{transcribe, Scheme};
 use cadence_studies::bike_rider::BikeRiderParams;
 use cadence_studies::cycling::{self, CyclingTask, LoadSpec};
-use cadence_studies::tracking::{Abscissa, ReferenceSeries, TrackingGoal};
+use cadence_studies::tracking::{Abscissa, ReferenceSeries, Sd, TrackingGoal};
 use std::path::PathBuf;
 
 fn reference_csv(name: &str, mean: impl Fn(f64) -> f64, sd: f64) -> PathBuf {
@@ -42,11 +42,14 @@ fn task(tracking: Vec<TrackingGoal>) -> CyclingTask {
 #[test]
 fn reference_interpolates_and_wraps() {
     let p = reference_csv("wrap", |a| a, 2.0);
-    let r = ReferenceSeries::load(&p, "crank_angle_deg", "mean", "sd").unwrap();
+    let r = ReferenceSeries::load(&p, "crank_angle_deg", "mean", Sd::Column("sd")).unwrap();
     assert_eq!(r.at(15.0, None), (15.0, 2.0));
     let (m, _) = r.at(375.0, Some(360.0));
     assert!((m - 15.0).abs() < 1e-12);
-    assert!(ReferenceSeries::load(&p, "crank_angle_deg", "nope", "sd").unwrap_err().contains("no column 'nope'"));
+    assert!(ReferenceSeries::load(&p, "crank_angle_deg", "nope", Sd::Column("sd")).unwrap_err().contains("no column 'nope'"));
+    let c = ReferenceSeries::load(&p, "crank_angle_deg", "mean", Sd::Constant(2.5)).unwrap();
+    assert!(c.sd.iter().all(|&v| v == 2.5) && c.mean == r.mean);
+    assert!(ReferenceSeries::load(&p, "crank_angle_deg", "mean", Sd::Constant(0.0)).unwrap_err().contains("positive"));
 }
 
 #[test]
