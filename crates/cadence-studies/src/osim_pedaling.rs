@@ -741,8 +741,9 @@ impl OsimPedalingProblem {
     /// `W2 * sum_m integral(a^3) + W1 * tracking mean` and the paper's, whose activation term is
     /// further divided by (muscles x nodes).
     pub fn objective_forms(&self, terms: &[(String, f64)], nodes: usize) -> ObjectiveForms {
-        let effort: f64 = terms.iter().filter(|(n, _)| n.starts_with("effort ")).map(|(_, v)| v).sum();
-        let tracking: f64 = terms.iter().filter(|(n, _)| n.starts_with("tracking ")).map(|(_, v)| v).sum();
+        // `0.0 +`: an empty float sum is -0.0.
+        let effort: f64 = 0.0 + terms.iter().filter(|(n, _)| n.starts_with("effort ")).map(|(_, v)| v).sum::<f64>();
+        let tracking: f64 = 0.0 + terms.iter().filter(|(n, _)| n.starts_with("tracking ")).map(|(_, v)| v).sum::<f64>();
         let nm = self.model.muscles.len().max(1) as f64;
         ObjectiveForms { code_form: effort + tracking, effort, tracking, paper_activation: effort / (nm * nodes as f64), paper_tracking: tracking }
     }
