@@ -275,7 +275,14 @@ fn plots_html(problem: &OsimPedalingProblem, runs: &[(String, &OsimOutputs, &cad
         if let Some((name, outs, _)) = overlay {
             series.push(Series { name: name.clone(), x: angle(&outs.rows.iter().map(|r| r[0]).collect::<Vec<_>>()), y: outs.rows.iter().map(|r| r[col]).collect(), color: "#000", dashed: true });
         }
-        s.push_str(&report::line_plot(&g.output, "crank angle (deg)", "", &series, Some(&band), 460.0, 280.0));
+        let unit = if g.output.starts_with("spring_force") {
+            "N"
+        } else if g.output.ends_with("_deg") || g.output.starts_with("segment_angle_deg") {
+            "deg"
+        } else {
+            ""
+        };
+        s.push_str(&report::line_plot(&g.output, "crank angle (deg)", unit, &series, Some(&band), 460.0, 280.0));
     }
     s.push_str("</div><h2>Excitations</h2><div class=\"plots\">");
     for (m, muscle) in problem.model.muscles.iter().enumerate() {

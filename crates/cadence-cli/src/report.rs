@@ -103,6 +103,7 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series], ban
     if let Some(b) = band {
         legend.push((b.name.clone(), "#bbb", false));
     }
+    s.push_str(&format!(r##"<rect x="{}" y="{}" width="150" height="{}" fill="#fff" fill-opacity="0.8"/>"##, w - mr - 154.0, mt + 3.0, 14.0 * legend.len() as f64 + 4.0));
     for (name, color, dashed) in legend {
         let dash = if dashed { r#" stroke-dasharray="5,3""# } else { "" };
         s.push_str(&format!(r#"<line x1="{}" x2="{}" y1="{ly}" y2="{ly}" stroke="{color}" stroke-width="3"{dash}/><text x="{}" y="{}">{}</text>"#, w - mr - 150.0, w - mr - 132.0, w - mr - 128.0, ly + 4.0, esc(&name)));
