@@ -45,7 +45,7 @@ struct ParkBenchReport {
 fn repo_root() -> PathBuf {
     let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     if built.join("examples/park2022").is_dir() {
-        built
+        built.canonicalize().unwrap_or(built)
     } else {
         PathBuf::from(".")
     }
