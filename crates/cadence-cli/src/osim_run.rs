@@ -10,23 +10,13 @@ use crate::report::{self, Band, Series, COLORS};
 use crate::run::{cores, progress_header, progress_line, EXIT_BAD_INPUT, EXIT_SOLVE_FAILED};
 use cadence_nlp::Iteration;
 use cadence_ocp::{transcribe, OcpSolution, ProblemSize};
-use cadence_studies::osim_pedaling::{self, ObjectiveForms, OsimOutputs, OsimPedalingProblem};
+use cadence_studies::osim_pedaling::{self, ObjectiveForms, OsimOutputs, OsimPedalingProblem, TrackingFit};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-
-/// One tracked output's fit.
-#[derive(Clone, Debug, Serialize)]
-pub struct TrackingFit {
-    pub output: String,
-    /// Sum over the mesh points of ((y - mean) / sd)^2.
-    pub sum_of_squares: f64,
-    pub points: usize,
-    pub points_outside_one_sd: usize,
-}
 
 #[derive(Clone, Debug, Serialize)]
 pub struct OsimSummary {
@@ -155,24 +145,10 @@ pub fn solve_case(loaded: &LoadedOsimStudy, out_dir: &Path, case: Option<&str>, 
     };
     let total_iterations: usize = stages.iter().map(|s| s.iterations).sum();
     let total_time: f64 = stages.iter().map(|s| s.solve_time_s).sum();
-    let outputs = problem.outputs(&sol.trajectory);
-    let forms = problem.objective_forms(&sol.terms, s.mesh.nodes);
     // Fits at the mesh points (Hermite-Simpson midpoints carry no tracking term).
-    let mesh_rows: Vec<usize> = (0..sol.trajectory.time.len()).filter(|&p| tr.is_mesh_point(p)).collect();
-    let mut tracking = vec![];
-    for (j, (g, _, _)) in problem.tracked.iter().enumerate() {
-        let col = 1 + 3 * j;
-        let (mut sum, mut out) = (0.0, 0);
-        for &p in &mesh_rows {
-            let r = &outputs.rows[p];
-            let e = (r[col] - r[col + 1]) / r[col + 2];
-            sum += e * e;
-            if e.abs() > 1.0 {
-                out += 1;
-            }
-        }
-        tracking.push(TrackingFit { output: g.output.clone(), sum_of_squares: sum, points: mesh_rows.len(), points_outside_one_sd: out });
-    }
+    let outputs = problem.outputs(&sol.trajectory, |p| tr.is_mesh_point(p));
+    let forms = problem.objective_forms(&sol.terms, s.mesh.nodes);
+    let tracking = outputs.fits.clone();
     let files: Vec<(String, PathBuf)> =
         ["states.sto", "controls.sto", "outputs.csv", "iterations.csv", "summary.json", "report.html"].iter().map(|f| (f.to_string(), out_dir.join(f))).collect();
     let traj = &sol.trajectory;
@@ -227,7 +203,8 @@ fn overlay_outputs(loaded: &LoadedOsimStudy, problem: &OsimPedalingProblem) -> R
     match (&r.overlay_states, &r.overlay_controls) {
         (Some(st), Some(ct)) => {
             let traj = problem.read_trajectory(st, ct).map_err(|e| format!("report.overlay: {e}"))?;
-            let outs = problem.outputs(&traj);
+            // A file's rows are all mesh points.
+            let outs = problem.outputs(&traj, |_| true);
             Ok(Some((r.overlay_label.clone().unwrap_or_else(|| "reference".into()), outs, traj)))
         }
         (None, None) => Ok(None),
@@ -257,10 +234,10 @@ fn summary_html(s: &OsimSummary) -> String {
 fn plots_html(problem: &OsimPedalingProblem, runs: &[(String, &OsimOutputs, &cadence_ocp::Trajectory)], overlay: Option<&(String, OsimOutputs, cadence_ocp::Trajectory)>, duration: f64) -> String {
     let angle = |t: &[f64]| t.iter().map(|v| 360.0 * v / duration).collect::<Vec<f64>>();
     let mut s = String::from("<h2>Tracked outputs</h2><div class=\"plots\">");
-    for (j, (g, _, _)) in problem.tracked.iter().enumerate() {
+    for (j, t) in problem.tracked.iter().enumerate() {
+        let g = &t.goal;
         let col = 1 + 3 * j;
-        let (first_name, first, _) = &runs[0];
-        let _ = first_name;
+        let (_, first, _) = &runs[0];
         let x = angle(&first.rows.iter().map(|r| r[0]).collect::<Vec<_>>());
         let band = Band {
             name: "reference mean +- 1 SD".into(),

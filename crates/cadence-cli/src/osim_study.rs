@@ -156,21 +156,11 @@ pub fn parse(text: &str, path: &Path, data: Option<&Path>) -> Result<LoadedOsimS
     if let Some(p) = &st.report.overlay_controls {
         st.report.overlay_controls = Some(resolve("report.overlay_controls", p)?);
     }
-    let nodes = st.mesh.nodes;
-    if !(crate::study::NODES_MIN..=crate::study::NODES_MAX).contains(&nodes) {
-        return Err(err("mesh.nodes", format!("mesh.nodes = {nodes} is out of range: expected an integer in [{}, {}]", crate::study::NODES_MIN, crate::study::NODES_MAX)));
-    }
-    if let Some(p) = st.solver.problems().into_iter().next() {
-        return Err(err(&format!("solver.{}", p.split_whitespace().next().unwrap_or("")), format!("solver.{p}")));
-    }
-    if let Some(p) = st.polish.as_ref().and_then(|o| o.problems().into_iter().next()) {
-        return Err(err(&format!("polish.{}", p.split_whitespace().next().unwrap_or("")), format!("polish.{p}")));
-    }
-    if let Some(b) = st.polish.as_ref().map(|o| o.backend).filter(|b| !cadence_nlp::backend_available(*b)) {
-        return Err(err("polish.backend", format!("polish.backend = {b:?} is not available in this build: rebuild with `--features ipopt` or use \"ripopt\"")));
-    }
-    if !cadence_nlp::backend_available(st.solver.backend) {
-        return Err(err("solver.backend", "solver.backend = \"ipopt\" is not available in this build: rebuild with `--features ipopt` or use \"ripopt\"".into()));
+    let checked = crate::study::validate_nodes(st.mesh.nodes)
+        .and_then(|_| crate::study::validate_solver("solver", &st.solver))
+        .and_then(|_| st.polish.as_ref().map_or(Ok(()), |o| crate::study::validate_solver("polish", o)));
+    if let Err((key, msg)) = checked {
+        return Err(err(&key, msg));
     }
     Ok(loaded)
 }

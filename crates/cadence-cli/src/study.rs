@@ -314,13 +314,8 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
     study.model.rider.validate().map_err(keyed)?;
     study.task.validate().map_err(keyed)?;
     validate_load(&study.task.load)?;
+    validate_nodes(study.mesh.nodes)?;
     let nodes = study.mesh.nodes;
-    if !(NODES_MIN..=NODES_MAX).contains(&nodes) {
-        return Err((
-            "mesh.nodes".into(),
-            format!("mesh.nodes = {nodes} is out of range: expected an integer in [{NODES_MIN}, {NODES_MAX}]"),
-        ));
-    }
     if let Some(w) = study.mesh.warm_start_nodes {
         if !(NODES_MIN..nodes).contains(&w) {
             return Err((
@@ -329,26 +324,45 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
             ));
         }
     }
-    // SolverOptions::problems() says "<key> must be ...".
-    if let Some(p) = study.solver.problems().into_iter().next() {
-        let key = format!("solver.{}", p.split_whitespace().next().unwrap_or(""));
-        return Err((key, format!("solver.{p}")));
-    }
-    if study.solver.print_level > 12 {
-        return Err((
-            "solver.print_level".into(),
-            format!("solver.print_level = {} is out of range: expected an integer in [0, 12]", study.solver.print_level),
-        ));
-    }
+    validate_solver("solver", &study.solver)?;
     if study.output.dir.as_ref().is_some_and(|d| d.as_os_str().is_empty()) {
         return Err(("output.dir".into(), "output.dir is empty: expected a folder path, or leave the key out".into()));
     }
-    if !cadence_nlp::backend_available(study.solver.backend) {
+    Ok(())
+}
+
+/// `mesh.nodes` within its range.
+pub(crate) fn validate_nodes(nodes: usize) -> Result<(), (String, String)> {
+    if !(NODES_MIN..=NODES_MAX).contains(&nodes) {
         return Err((
-            "solver.backend".into(),
-            "solver.backend = \"ipopt\" is not available in this build of cadence: use \"ripopt\", or rebuild with \
-             `cargo build --release -p cadence-cli --features ipopt` (needs coinor-libipopt-dev)"
-                .into(),
+            "mesh.nodes".into(),
+            format!("mesh.nodes = {nodes} is out of range: expected an integer in [{NODES_MIN}, {NODES_MAX}]"),
+        ));
+    }
+    Ok(())
+}
+
+/// Solver options of the table `section` (`solver`, `polish`): values in range and a backend
+/// this build has.
+pub(crate) fn validate_solver(section: &str, solver: &SolverOptions) -> Result<(), (String, String)> {
+    // SolverOptions::problems() says "<key> must be ...".
+    if let Some(p) = solver.problems().into_iter().next() {
+        let key = format!("{section}.{}", p.split_whitespace().next().unwrap_or(""));
+        return Err((key, format!("{section}.{p}")));
+    }
+    if solver.print_level > 12 {
+        return Err((
+            format!("{section}.print_level"),
+            format!("{section}.print_level = {} is out of range: expected an integer in [0, 12]", solver.print_level),
+        ));
+    }
+    if !cadence_nlp::backend_available(solver.backend) {
+        return Err((
+            format!("{section}.backend"),
+            format!(
+                "{section}.backend = \"ipopt\" is not available in this build of cadence: use \"ripopt\", or rebuild with \
+                 `cargo build --release -p cadence-cli --features ipopt` (needs coinor-libipopt-dev)"
+            ),
         ));
     }
     Ok(())

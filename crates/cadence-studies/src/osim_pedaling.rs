@@ -7,7 +7,7 @@
 //! Optional model edits give the "modern" variant of the same task: pedal springs replaced by
 //! closed-loop constraints, muscles converted to DeGroote-Fregly 2016.
 
-use crate::formulation::{self, ExplicitOptions, ImplicitOptions, MuscleMomentBlock, TendonState, VariableLayout};
+use crate::formulation::{self, ExplicitOptions, ImplicitOptions, VariableLayout};
 use crate::tracking::{tracking_cost, OutputKind, TrackingBlock, TrackingGoal};
 use cadence_model::ad;
 use cadence_model::force::ForceElement;
@@ -219,8 +219,17 @@ pub struct OsimPedalingProblem {
     pub problem: Problem,
     pub guess: Trajectory,
     pub task: OsimPedalingTask,
-    /// The tracking blocks with their goals, for outputs and reports.
-    pub tracked: Vec<(TrackingGoal, Arc<TrackingBlock>, Vec<VarRef>)>,
+    /// The tracking goals as built, for outputs and reports.
+    pub tracked: Vec<Tracked>,
+}
+
+/// One tracking goal as built: the block computing its output, the variables it reads and the
+/// reference (`[mean, sd]` at a time) its cost uses.
+pub struct Tracked {
+    pub goal: TrackingGoal,
+    pub block: Arc<TrackingBlock>,
+    pub inputs: Vec<VarRef>,
+    pub reference: cadence_ocp::ParamFn,
 }
 
 /// Read and edit the model as `spec` says.
@@ -399,8 +408,9 @@ pub fn build(osim: cadence_osim::OsimModel, model: Model, task: &OsimPedalingTas
         let key = format!("task.tracking[{i}]");
         let (kind, inputs) = output_kind(&model, &vars, &problem, &g.output).map_err(|e| format!("{key}.output: {e}"))?;
         let cost = tracking_cost(g, &key, &model, kind.clone(), inputs.clone(), task.duration_s, task.revolutions)?;
+        let reference = cost.term.params.clone().expect("a tracking cost has its reference as parameters");
         problem.costs.push(cost);
-        tracked.push((g.clone(), Arc::new(TrackingBlock { model: model.clone(), kind }), inputs));
+        tracked.push(Tracked { goal: g.clone(), block: Arc::new(TrackingBlock { model: model.clone(), kind }), inputs, reference });
     }
     let guess = trajectory_from_files(&osim, &model, &vars, &problem, &task.guess, task.duration_s)?;
     Ok(OsimPedalingProblem { model, osim, vars, problem, guess, task: task.clone(), tracked })
@@ -556,103 +566,80 @@ pub fn trajectory_from_files(
     for k in 0..n {
         let q: Vec<f64> = vars.q.iter().map(|&i| states[k][i]).collect();
         let qd: Vec<f64> = vars.qd.iter().map(|&i| states[k][i]).collect();
-        let zero = vec![0.0; nq];
-        let kin = mb.kinematics(&q, &qd, &zero);
+        let kin = mb.kinematics(&q, &qd, &vec![0.0; nq]);
         // Tendon-force states (implicit form) from the fibre lengths the file gives.
         for (m, ft) in vars.ft.iter().enumerate() {
             let Some(ft) = *ft else { continue };
             let muscle = &model.muscles[m];
-            let l = muscle.path.length(mb, &kin, &q);
             let name = &muscle.name;
             let lm = states_t.column(&format!("{name}.fiber_length")).or_else(|| states_t.column(&format!("/forceset/{name}/fiber_length")));
-            let a = states[k][vars.a[m]];
             states[k][ft] = match lm {
-                Some(c) => muscle.fiber_length_explicit(a, l, 0.0, interp(&states_t.time, c, time[k])).normalized_tendon_force,
+                Some(c) => {
+                    let l = muscle.path.length(mb, &kin, &q);
+                    muscle.fiber_length_explicit(states[k][vars.a[m]], l, 0.0, interp(&states_t.time, c, time[k])).normalized_tendon_force
+                }
                 None => 0.1,
             };
         }
-        // Muscle generalised forces (explicit form).
+        // The muscles' generalised forces at the guessed states: the explicit form's auxiliary
+        // controls, and with the other forces the accelerations (where they are variables) and
+        // constraint multipliers, so the equations of motion hold at the guess.
+        let mut tau = vec![0.0; nq];
         for (m, muscle) in model.muscles.iter().enumerate() {
-            let coords = muscle.path.coordinates_spanned(mb);
-            if coords.is_empty() {
-                continue;
-            }
-            let Some(lm) = vars.fiber_length.get(m).copied().flatten() else {
-                if vars.muscle_generalized_force.is_empty() {
-                    continue;
-                }
-                // Rigid tendon in the explicit form.
-                let f = muscle.rigid(states[k][vars.a[m]], muscle.path.length(mb, &kin, &q), muscle.path.lengthening_speed(mb, &kin, &q, &qd)).tendon_force;
-                let g = muscle.path.length_gradient(mb, &kin, &q);
-                for &c in &coords {
-                    if let Some(aux) = vars.muscle_generalized_force.get(c).copied().flatten() {
-                        controls[k][aux] -= f * g[c];
-                    }
-                }
-                continue;
-            };
-            let block = MuscleMomentBlock { model: model.clone(), mask: mb.body_mask(&muscle.path.bodies()), muscle: m, coords: coords.clone(), tendon: TendonState::FiberLength };
-            let mut x: Vec<f64> = coords.iter().map(|&c| q[c]).collect();
-            x.push(states[k][lm]);
-            let mut out = vec![0.0; coords.len()];
-            ad::values(&block, &x, &[0.0], &mut out);
-            for (j, &c) in coords.iter().enumerate() {
-                if let Some(aux) = vars.muscle_generalized_force.get(c).copied().flatten() {
-                    controls[k][aux] -= out[j];
-                }
+            let f = tendon_force(model, vars, m, &states[k], &kin, &q, &qd);
+            let g = muscle.path.length_gradient(mb, &kin, &q);
+            for c in 0..nq {
+                tau[c] -= f * g[c];
             }
         }
-    }
-    // Accelerations (where they are variables): forward dynamics at each row with the muscle
-    // forces of the guessed states, so the equations of motion hold at the guess; constraint
-    // multipliers from the same solve.
-    if !vars.qdd.is_empty() {
-        for k in 0..n {
-            let q: Vec<f64> = vars.q.iter().map(|&i| states[k][i]).collect();
-            let qd: Vec<f64> = vars.qd.iter().map(|&i| states[k][i]).collect();
-            let kin = mb.kinematics(&q, &qd, &vec![0.0; nq]);
-            let mut tau = vec![0.0; nq];
-            for (m, muscle) in model.muscles.iter().enumerate() {
-                let l = muscle.path.length(mb, &kin, &q);
-                let a = states[k][vars.a[m]];
-                let f = if let Some(lm) = vars.fiber_length.get(m).copied().flatten() {
-                    muscle.fiber_length_explicit(a, l, 0.0, states[k][lm]).tendon_force
-                } else if let Some(ft) = vars.ft.get(m).copied().flatten() {
-                    states[k][ft] * muscle.max_isometric_force()
-                } else {
-                    muscle.rigid(a, l, muscle.path.lengthening_speed(mb, &kin, &q, &qd)).tendon_force
-                };
-                let g = muscle.path.length_gradient(mb, &kin, &q);
-                for c in 0..nq {
-                    tau[c] -= f * g[c];
-                }
+        for (c, aux) in vars.muscle_generalized_force.iter().enumerate() {
+            if let Some(aux) = *aux {
+                controls[k][aux] = tau[c];
             }
-            let block = formulation::ForwardDynamicsBlock { model: model.clone(), actuators: vec![], force_coords: (0..nq).collect() };
-            let mut x = q.clone();
-            x.extend(&qd);
-            x.extend(&tau);
-            let mut qdd = vec![0.0; nq];
-            ad::values(&block, &x, &[time[k]], &mut qdd);
-            for (c, &acc) in vars.qdd.iter().enumerate() {
-                controls[k][acc] = qdd[c];
+        }
+        if vars.qdd.is_empty() {
+            continue;
+        }
+        let block = formulation::ForwardDynamicsBlock { model: model.clone(), actuators: vec![], force_coords: (0..nq).collect() };
+        let x = [q.clone(), qd.clone(), tau.clone()].concat();
+        let mut qdd = vec![0.0; nq];
+        ad::values(&block, &x, &[time[k]], &mut qdd);
+        for (c, &acc) in vars.qdd.iter().enumerate() {
+            controls[k][acc] = qdd[c];
+        }
+        if !model.constraints.is_empty() {
+            let mut loads = vec![];
+            for f in model.forces.iter().filter(|f| !f.is_actuator()) {
+                let applied = f.apply(mb, &kin, &q, &qd, time[k], 0.0);
+                for (c, g) in &applied.generalized {
+                    tau[*c] += *g;
+                }
+                loads.extend(applied.loads);
             }
-            if !model.constraints.is_empty() {
-                let mut loads = vec![];
-                for f in model.forces.iter().filter(|f| !f.is_actuator()) {
-                    let applied = f.apply(mb, &kin, &q, &qd, time[k], 0.0);
-                    for (c, g) in &applied.generalized {
-                        tau[*c] += *g;
-                    }
-                    loads.extend(applied.loads);
-                }
-                let (_, lambda) = mb.forward_dynamics_constrained(&q, &qd, &tau, &loads, &model.constraints);
-                for (j, &l) in vars.lambda.iter().flatten().enumerate() {
-                    controls[k][l] = lambda[j] / vars.lambda_scale;
-                }
+            let (_, lambda) = mb.forward_dynamics_constrained(&q, &qd, &tau, &loads, &model.constraints);
+            for (j, &l) in vars.lambda.iter().flatten().enumerate() {
+                controls[k][l] = lambda[j] / vars.lambda_scale;
             }
         }
     }
     Ok(Trajectory::for_problem(problem, time, states, controls))
+}
+
+/// Tendon force (N) of muscle `m` at one point's states, from whichever tendon state the layout
+/// gives it (fibre length, normalised tendon force, or none for a rigid tendon).
+fn tendon_force(model: &Model, vars: &VariableLayout, m: usize, s: &[f64], kin: &cadence_model::multibody::Kinematics<f64>, q: &[f64], qd: &[f64]) -> f64 {
+    let mb = &model.multibody;
+    let muscle = &model.muscles[m];
+    let l = muscle.path.length(mb, kin, q);
+    let v = muscle.path.lengthening_speed(mb, kin, q, qd);
+    let a = s[vars.a[m]];
+    if let Some(lm) = vars.fiber_length.get(m).copied().flatten() {
+        muscle.fiber_length_explicit(a, l, v, s[lm]).tendon_force
+    } else if let Some(ft) = vars.ft.get(m).copied().flatten() {
+        s[ft] * muscle.max_isometric_force()
+    } else {
+        muscle.rigid(a, l, v).tendon_force
+    }
 }
 
 /// Values along a trajectory: each tracked output with its reference mean and SD, and each
@@ -661,9 +648,19 @@ pub fn trajectory_from_files(
 pub struct OsimOutputs {
     pub labels: Vec<String>,
     pub rows: Vec<Vec<f64>>,
-    /// Per tracking goal: sum over the mesh points of `((y - mean) / sd)^2`, and the number of
-    /// points where `|y - mean| > sd`.
-    pub tracking_sums: Vec<(String, f64, usize)>,
+    /// Per tracking goal, its fit over the mesh points.
+    pub fits: Vec<TrackingFit>,
+}
+
+/// How well one tracked output follows its reference over the mesh points.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct TrackingFit {
+    pub output: String,
+    /// Sum of `((y - mean) / sd)^2`.
+    pub sum_of_squares: f64,
+    pub points: usize,
+    /// Points where `|y - mean| > sd`.
+    pub points_outside_one_sd: usize,
 }
 
 impl OsimPedalingProblem {
@@ -674,26 +671,28 @@ impl OsimPedalingProblem {
         trajectory_from_files(&self.osim, &self.model, &self.vars, &self.problem, &spec, self.task.duration_s)
     }
 
-    /// Outputs at the trajectory's points.
-    pub fn outputs(&self, traj: &Trajectory) -> OsimOutputs {
+    /// Outputs at the trajectory's points; the fits count the points `is_mesh` accepts (the
+    /// tracking costs' points; Hermite-Simpson midpoints carry none).
+    pub fn outputs(&self, traj: &Trajectory, is_mesh: impl Fn(usize) -> bool) -> OsimOutputs {
         let mb = &self.model.multibody;
         let mut labels = vec!["time".to_string()];
-        for (g, _, _) in &self.tracked {
-            labels.push(g.output.clone());
-            labels.push(format!("{}:reference_mean", g.output));
-            labels.push(format!("{}:reference_sd", g.output));
+        for t in &self.tracked {
+            labels.push(t.goal.output.clone());
+            labels.push(format!("{}:reference_mean", t.goal.output));
+            labels.push(format!("{}:reference_sd", t.goal.output));
         }
         for m in &self.model.muscles {
             labels.push(format!("{}_tendon_force_N", m.name));
         }
         let mut rows = vec![];
-        let mut sums: Vec<(String, f64, usize)> = self.tracked.iter().map(|(g, _, _)| (g.output.clone(), 0.0, 0)).collect();
-        for (k, &t) in traj.time.iter().enumerate() {
+        let mut fits: Vec<TrackingFit> = self.tracked.iter().map(|t| TrackingFit { output: t.goal.output.clone(), ..Default::default() }).collect();
+        for (k, &time) in traj.time.iter().enumerate() {
             let s = &traj.states[k];
             let u = &traj.controls[k];
-            let mut row = vec![t];
-            for (j, (_, block, inputs)) in self.tracked.iter().enumerate() {
-                let x: Vec<f64> = inputs
+            let mut row = vec![time];
+            for (t, fit) in self.tracked.iter().zip(&mut fits) {
+                let x: Vec<f64> = t
+                    .inputs
                     .iter()
                     .map(|r| match *r {
                         VarRef::State(i) => s[i],
@@ -701,40 +700,27 @@ impl OsimPedalingProblem {
                         _ => f64::NAN,
                     })
                     .collect();
-                let y = block.value(&x);
-                let p = self.problem.costs.iter().find(|c| c.term.name == format!("tracking {}", self.tracked[j].0.output));
-                let (mean, sd) = match p.and_then(|c| c.term.params.as_ref()) {
-                    Some(f) => {
-                        let v = f(t);
-                        (v[0], v[1])
-                    }
-                    None => (f64::NAN, f64::NAN),
-                };
+                let y = t.block.value(&x);
+                let reference = (t.reference)(time);
+                let (mean, sd) = (reference[0], reference[1]);
                 row.extend([y, mean, sd]);
-                sums[j].1 += ((y - mean) / sd).powi(2);
-                if (y - mean).abs() > sd {
-                    sums[j].2 += 1;
+                if is_mesh(k) {
+                    fit.sum_of_squares += ((y - mean) / sd).powi(2);
+                    fit.points += 1;
+                    if (y - mean).abs() > sd {
+                        fit.points_outside_one_sd += 1;
+                    }
                 }
             }
             let q: Vec<f64> = self.vars.q.iter().map(|&i| s[i]).collect();
             let qd: Vec<f64> = self.vars.qd.iter().map(|&i| s[i]).collect();
             let kin = mb.kinematics(&q, &qd, &vec![0.0; mb.nq()]);
-            for (m, muscle) in self.model.muscles.iter().enumerate() {
-                let l = muscle.path.length(mb, &kin, &q);
-                let v = muscle.path.lengthening_speed(mb, &kin, &q, &qd);
-                let a = s[self.vars.a[m]];
-                let f = if let Some(lm) = self.vars.fiber_length.get(m).copied().flatten() {
-                    muscle.fiber_length_explicit(a, l, v, s[lm]).tendon_force
-                } else if let Some(ft) = self.vars.ft.get(m).copied().flatten() {
-                    s[ft] * muscle.max_isometric_force()
-                } else {
-                    muscle.rigid(a, l, v).tendon_force
-                };
-                row.push(f);
+            for m in 0..self.model.muscles.len() {
+                row.push(tendon_force(&self.model, &self.vars, m, s, &kin, &q, &qd));
             }
             rows.push(row);
         }
-        OsimOutputs { labels, rows, tracking_sums: sums }
+        OsimOutputs { labels, rows, fits }
     }
 
     /// Park's two forms of the objective from a solution's terms: his code's
@@ -757,15 +743,6 @@ pub struct ObjectiveForms {
     pub tracking: f64,
     pub paper_activation: f64,
     pub paper_tracking: f64,
-}
-
-/// Resolve a path against a base folder unless it is absolute.
-pub fn resolve(base: &Path, p: &Path) -> PathBuf {
-    if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        base.join(p)
-    }
 }
 
 #[cfg(test)]

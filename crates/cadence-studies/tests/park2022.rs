@@ -99,10 +99,10 @@ fn park_optimum_gives_his_objective() {
     // The paper: tracking 0.0156, activation term 0.0003 after dividing by muscles x nodes.
     assert!((f.tracking - 0.0156).abs() < 5e-5, "{f:?}");
     assert!((f.paper_activation - 0.0003).abs() < 1e-5, "{f:?}");
-    let outs = p.outputs(&tr.trajectory(&tr.nlp.x0));
-    for (name, sum, outside) in &outs.tracking_sums {
-        println!("  {name}: sum of squares {sum:.4}, {outside} nodes outside 1 SD");
-        assert_eq!(*outside, 0, "{name}");
+    let outs = p.outputs(&tr.trajectory(&tr.nlp.x0), |_| true);
+    for f in &outs.fits {
+        println!("  {}: sum of squares {:.4}, {} nodes outside 1 SD", f.output, f.sum_of_squares, f.points_outside_one_sd);
+        assert_eq!(f.points_outside_one_sd, 0, "{}", f.output);
     }
 }
 
@@ -159,8 +159,8 @@ fn solve_from_park_optimum_reaches_his_objective() {
     println!("{:?} after {} iterations, {:.1} s: {f:?}, max violation {:.1e}", sol.status, sol.iterations, sol.timing.total_s, sol.max_violation);
     assert!(sol.status.is_success(), "{:?}", sol.status);
     assert!(f.code_form <= 0.1779, "{f:?}");
-    let outs = p.outputs(&sol.trajectory);
-    for (name, _, outside) in &outs.tracking_sums {
-        assert_eq!(*outside, 0, "{name}");
+    let outs = p.outputs(&sol.trajectory, |_| true);
+    for f in &outs.fits {
+        assert_eq!(f.points_outside_one_sd, 0, "{}", f.output);
     }
 }
