@@ -415,8 +415,9 @@ pub fn fiber_force_velocity_inverse_curve(
     conc_curviness: f64,
     ecc_curviness: f64,
 ) -> Result<SmoothSegmentedFunction, String> {
+    // The inverse needs both end slopes strictly positive and the near-vmax concentric slope
+    // below 1; the forward curve checks the rest.
     let name = "ForceVelocityInverseCurve";
-    check(fmax_e > 1.0, name, format!("max_eccentric_velocity_force_multiplier must be > 1, found {fmax_e}"))?;
     check(
         dydx_c > SIGNIFICANT_REAL && dydx_c < 1.0,
         name,
@@ -427,32 +428,12 @@ pub fn fiber_force_velocity_inverse_curve(
         name,
         format!("concentric_slope_near_vmax must be in (concentric_slope_at_vmax, 1), found {dydx_near_c}"),
     )?;
-    check(dydx_iso > 1.0, name, format!("isometric_slope must be > 1, found {dydx_iso}"))?;
     check(
-        dydx_e > SIGNIFICANT_REAL && dydx_e < fmax_e - 1.0,
+        dydx_e > SIGNIFICANT_REAL,
         name,
         format!("eccentric_slope_at_vmax must be in (0, {}), found {dydx_e}", fmax_e - 1.0),
     )?;
-    check(
-        dydx_near_e >= dydx_e && dydx_near_e < fmax_e - 1.0,
-        name,
-        format!(
-            "eccentric_slope_near_vmax must be in [eccentric_slope_at_vmax, {}), found {dydx_near_e}",
-            fmax_e - 1.0
-        ),
-    )?;
-    let segs = force_velocity_segments(
-        name,
-        fmax_e,
-        dydx_c,
-        dydx_near_c,
-        dydx_iso,
-        dydx_e,
-        dydx_near_e,
-        conc_curviness,
-        ecc_curviness,
-    )?;
-    let forward = SmoothSegmentedFunction::new(segs, -1.0, 1.0, 0.0, fmax_e, dydx_c, dydx_e);
+    let forward = fiber_force_velocity_curve(fmax_e, dydx_c, dydx_near_c, dydx_iso, dydx_e, dydx_near_e, conc_curviness, ecc_curviness)?;
     Ok(forward.inverse())
 }
 
