@@ -1126,33 +1126,41 @@ impl Ellipsoid {
                     (fv, fp)
                 };
                 let (ur, vr, wr) = (u.re(), v.re(), w.re());
-                let mut t = if (ur / a).powi(2) + (vr / b).powi(2) + (wr / c).powi(2) < 1.0 {
+                let t = if (ur / a).powi(2) + (vr / b).powi(2) + (wr / c).powi(2) < 1.0 {
                     0.0
                 } else {
                     a.max(b).max(c) * (ur * ur + vr * vr + wr * wr).sqrt()
                 };
-                for _ in 0..64 {
-                    let (fv, fp) = f(T::cst(t));
-                    if fv.re().abs() < 1e-9 {
-                        break;
-                    }
-                    t -= fv.re() / fp.re();
-                }
-                t = newton_finish(t, |t| {
-                    let (fv, fp) = f(T::cst(t));
-                    (fv.re(), fp.re())
-                });
-                let mut ts = T::cst(t);
-                for _ in 0..2 {
-                    let (fv, fp) = f(ts);
-                    if fp.re() != 0.0 {
-                        ts -= fv / fp;
-                    }
-                }
+                let ts = solve_root(t, f);
                 Vec3::new(u * a2 / (ts + a2), v * b2 / (ts + b2), w * c2 / (ts + c2))
             }
         }
     }
+}
+
+/// Root of `f` (value, slope) from `t`: OpenSim's Newton iteration in f64 (to |f| < 1e-9),
+/// continued to the root itself ([`newton_finish`]), then two Newton steps in `T` so the root
+/// carries the derivatives of `f`'s parameters.
+fn solve_root<T: Real>(mut t: f64, f: impl Fn(T) -> (T, T)) -> T {
+    for _ in 0..64 {
+        let (fv, fp) = f(T::cst(t));
+        if fv.re().abs() < 1e-9 {
+            break;
+        }
+        t -= fv.re() / fp.re();
+    }
+    t = newton_finish(t, |t| {
+        let (fv, fp) = f(T::cst(t));
+        (fv.re(), fp.re())
+    });
+    let mut ts = T::cst(t);
+    for _ in 0..2 {
+        let (fv, fp) = f(ts);
+        if fp.re() != 0.0 {
+            ts -= fv / fp;
+        }
+    }
+    ts
 }
 
 /// Continue OpenSim's Newton iteration (which stops at |f| < 1e-9) to the root itself: near
@@ -1205,25 +1213,8 @@ fn closest_on_ellipse<T: Real>(a: f64, b: f64, u: T, v: T) -> (T, T) {
         (fv, fp)
     };
     let (ur, vr) = (u.re(), v.re());
-    let mut t = if (ur / a).powi(2) + (vr / b).powi(2) < 1.0 { 0.0 } else { a.max(b) * (ur * ur + vr * vr).sqrt() };
-    for _ in 0..64 {
-        let (fv, fp) = f(T::cst(t));
-        if fv.re().abs() < 1e-9 {
-            break;
-        }
-        t -= fv.re() / fp.re();
-    }
-    t = newton_finish(t, |t| {
-        let (fv, fp) = f(T::cst(t));
-        (fv.re(), fp.re())
-    });
-    let mut ts = T::cst(t);
-    for _ in 0..2 {
-        let (fv, fp) = f(ts);
-        if fp.re() != 0.0 {
-            ts -= fv / fp;
-        }
-    }
+    let t = if (ur / a).powi(2) + (vr / b).powi(2) < 1.0 { 0.0 } else { a.max(b) * (ur * ur + vr * vr).sqrt() };
+    let ts = solve_root(t, f);
     (u * a2 / (ts + a2), v * b2 / (ts + b2))
 }
 
