@@ -59,6 +59,12 @@ fn bezier_derivatives(p: &[f64; 6], u: f64) -> [f64; 4] {
     [bernstein(p, u), 5.0 * bernstein(&d1, u), 20.0 * bernstein(&d2, u), 60.0 * bernstein(&d3, u)]
 }
 
+/// Value and first `u`-derivative of a quintic Bezier coordinate (the Newton step's needs).
+fn bezier_value_slope(p: &[f64; 6], u: f64) -> [f64; 2] {
+    let d1: [f64; 5] = std::array::from_fn(|i| p[i + 1] - p[i]);
+    [bernstein(p, u), 5.0 * bernstein(&d1, u)]
+}
+
 impl QuinticBezier {
     /// `u` in [0, 1] with `X(u) = x` (X increasing on the segment). Newton steps kept inside a
     /// shrinking bracket, falling back to bisection; converges to the last bit.
@@ -73,7 +79,7 @@ impl QuinticBezier {
         let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
         let mut u = (x - p[0]) / (p[5] - p[0]);
         for _ in 0..200 {
-            let [xv, dx, _, _] = bezier_derivatives(p, u);
+            let [xv, dx] = bezier_value_slope(p, u);
             let f = xv - x;
             if f == 0.0 {
                 return u;
@@ -156,8 +162,11 @@ pub fn scale_curviness(curviness: f64) -> f64 {
 
 /// A C2-continuous chain of quintic Bezier segments on `[x0, x1]`, linear outside
 /// (OpenSim `SmoothSegmentedFunction`).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct SmoothSegmentedFunction {
+    /// Key of this curve in the evaluation memo (see [`SmoothSegmentedFunction::taylor`]);
+    /// clones share it, which is right because they hold the same numbers.
+    memo_id: u64,
     segments: Vec<QuinticBezier>,
     x0: f64,
     x1: f64,
@@ -171,7 +180,7 @@ impl SmoothSegmentedFunction {
     /// Segments must join end to end with increasing x; outside `[x0, x1]` the curve is
     /// `y0 + dydx0 (x - x0)` and `y1 + dydx1 (x - x1)`.
     pub fn new(segments: Vec<QuinticBezier>, x0: f64, x1: f64, y0: f64, y1: f64, dydx0: f64, dydx1: f64) -> Self {
-        SmoothSegmentedFunction { segments, x0, x1, y0, y1, dydx0, dydx1 }
+        SmoothSegmentedFunction { memo_id: next_memo_id(), segments, x0, x1, y0, y1, dydx0, dydx1 }
     }
 
     pub fn segments(&self) -> &[QuinticBezier] {
@@ -189,6 +198,7 @@ impl SmoothSegmentedFunction {
     pub fn inverse(&self) -> SmoothSegmentedFunction {
         let recip = |s: f64| if s == 0.0 { 0.0 } else { 1.0 / s };
         SmoothSegmentedFunction {
+            memo_id: next_memo_id(),
             segments: self.segments.iter().map(QuinticBezier::swapped).collect(),
             x0: self.y0,
             x1: self.y1,
@@ -209,8 +219,27 @@ impl SmoothSegmentedFunction {
         (0..n).find(|&i| x >= self.segments[i].x[0] && x < self.segments[i].x[5]).or(Some(n - 1))
     }
 
-    /// `[y, dy/dx, d2y/dx2, d3y/dx3]` at `x`.
+    /// `[y, dy/dx, d2y/dx2, d3y/dx3]` at `x`. Memoised per thread: a block's derivative passes
+    /// evaluate the same curve at the same real part dozens of times (one pass per Jacobian
+    /// column or Hessian entry), and each miss costs a Newton solve for `u`. The memo returns
+    /// exactly what [`Self::taylor_uncached`] would, so results do not depend on it.
     pub fn taylor(&self, x: f64) -> [f64; 4] {
+        let key = (self.memo_id, x.to_bits());
+        let slot = memo_slot(key);
+        if let Some(hit) = TAYLOR_MEMO.with(|m| {
+            let m = m.borrow();
+            let (k, v) = &m[slot];
+            (*k == key).then_some(*v)
+        }) {
+            return hit;
+        }
+        let value = self.taylor_uncached(x);
+        TAYLOR_MEMO.with(|m| m.borrow_mut()[slot] = (key, value));
+        value
+    }
+
+    /// [`Self::taylor`] without the memo.
+    pub fn taylor_uncached(&self, x: f64) -> [f64; 4] {
         match self.segment(x) {
             Some(i) => {
                 let s = &self.segments[i];
@@ -242,6 +271,39 @@ impl SmoothSegmentedFunction {
         let d = x - x.re();
         (taylor_eval(&c, x), (d * (c[3] * 0.5) + c[2]) * d + c[1])
     }
+}
+
+impl PartialEq for SmoothSegmentedFunction {
+    /// Same curve numbers (the memo key is not part of a curve's value).
+    fn eq(&self, other: &Self) -> bool {
+        self.segments == other.segments
+            && self.x0 == other.x0
+            && self.x1 == other.x1
+            && self.y0 == other.y0
+            && self.y1 == other.y1
+            && self.dydx0 == other.dydx0
+            && self.dydx1 == other.dydx1
+    }
+}
+
+/// Memo of curve evaluations: direct-mapped, keyed by (curve id, bits of x). Id 0 is never
+/// issued, so the empty slots never match.
+const TAYLOR_MEMO_SLOTS: usize = 1024;
+type TaylorMemo = Vec<((u64, u64), [f64; 4])>;
+
+thread_local! {
+    static TAYLOR_MEMO: std::cell::RefCell<TaylorMemo> =
+        std::cell::RefCell::new(vec![((0, 0), [0.0; 4]); TAYLOR_MEMO_SLOTS]);
+}
+
+fn next_memo_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
+fn memo_slot((id, bits): (u64, u64)) -> usize {
+    let h = (bits ^ id.wrapping_mul(0x9E37_79B9_7F4A_7C15)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    (h >> 54) as usize % TAYLOR_MEMO_SLOTS
 }
 
 /// `c0 + c1 d + c2 d^2 / 2 + c3 d^3 / 6`, `d = x - x.re()` (zero for `f64`).
@@ -718,6 +780,25 @@ impl TendonForceLengthCurve {
 mod tests {
     use super::*;
     use crate::scalar::{Dual, HyperDual};
+
+    #[test]
+    fn memoised_evaluation_equals_direct_evaluation() {
+        // Two curves, interleaved, many points: every memo hit, miss and slot collision must
+        // give the direct result bit for bit; a clone shares the entries of its original.
+        let fal = ActiveForceLengthCurve::default().build().unwrap();
+        let fv = ForceVelocityCurve::default().build().unwrap();
+        let fal_clone = fal.clone();
+        for pass in 0..3 {
+            for i in 0..4000 {
+                let x = 0.2 + 1.6 * (i as f64) / 4000.0;
+                let v = -1.0 + 2.0 * (i as f64) / 4000.0;
+                assert_eq!(fal.taylor(x), fal.taylor_uncached(x), "pass {pass} x {x}");
+                assert_eq!(fv.taylor(v), fv.taylor_uncached(v), "pass {pass} v {v}");
+                assert_eq!(fal_clone.taylor(x), fal.taylor_uncached(x));
+            }
+        }
+        assert_eq!(fal, fal_clone);
+    }
 
     #[test]
     fn significant_real_is_simtk_value() {
