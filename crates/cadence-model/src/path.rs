@@ -307,20 +307,15 @@ impl GeometryPath {
 
     /// Path length `L = sum |p_{i+1} - p_i|` over the active points.
     pub fn length<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, q: &[T]) -> T {
+        self.at(mb, kin, q).length()
+    }
+
+    /// The path resolved at `q` (active points, wrap geometry) once, for reading its length,
+    /// lengthening speed and gradient without recomputing the wrapping for each.
+    pub fn at<'a, T: Real>(&'a self, mb: &'a Multibody, kin: &'a Kinematics<T>, q: &[T]) -> ResolvedPath<'a, T> {
         let pts = self.resolve(mb, kin, q);
-        let mut l = T::zero();
-        for w in pts.windows(2) {
-            if let Some(arc) = wrap_arc(&w[0], &w[1]) {
-                l += arc;
-                continue;
-            }
-            let d = w[1].position - w[0].position;
-            // Skip coincident points: sqrt at 0 has no derivative.
-            if d.dot(&d).re() > 0.0 {
-                l += d.norm();
-            }
-        }
-        l
+        let wrapped = pts.iter().any(|p| p.wrap.is_some());
+        ResolvedPath { path: self, mb, kin, pts, wrapped, wrapped_gradient: std::cell::OnceCell::new() }
     }
 
     /// True when a wrap is active at this configuration.
@@ -328,52 +323,15 @@ impl GeometryPath {
         !self.wraps.is_empty() && self.resolve(mb, kin, q).iter().any(|p| p.wrap.is_some())
     }
 
-    /// Lengthening speed `dL/dt = sum u_i . (v_{i+1} - v_i)`, `u_i` the unit vector of segment
-    /// `i` and `v` the ground velocities of the points (including a moving point's motion on
-    /// its body). `kin` must be computed at `q` and `qd`.
-    /// With an active wrap it is `dL/dq . qd` ([`GeometryPath::length_gradient`]).
+    /// Lengthening speed (see [`ResolvedPath::lengthening_speed`]). `kin` must be computed at
+    /// `q` and `qd`.
     pub fn lengthening_speed<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, q: &[T], qd: &[T]) -> T {
-        let pts = self.resolve(mb, kin, q);
-        if pts.iter().any(|p| p.wrap.is_some()) {
-            let g = self.wrapped_gradient(mb, kin, &pts);
-            return g.iter().zip(qd).fold(T::zero(), |acc, (g, v)| acc + *g * *v);
-        }
-        let vel: Vec<Vec3<T>> = pts
-            .iter()
-            .map(|p| {
-                let mut rel = Vec3::zero();
-                for (c, col) in &p.local_partials {
-                    rel = rel + col.scale(qd[*c]);
-                }
-                mb.point_velocity(kin, p.body, &p.local) + kin.pose[p.body].rot.mul_vec(&rel)
-            })
-            .collect();
-        let mut s = T::zero();
-        for (i, w) in pts.windows(2).enumerate() {
-            let u = unit(w[1].position - w[0].position);
-            s += u.dot(&(vel[i + 1] - vel[i]));
-        }
-        s
+        self.at(mb, kin, q).lengthening_speed(qd)
     }
 
-    /// `dL/dq` (one entry per coordinate): `sum_i u_i . (J_{i+1} - J_i)`, `J` the point
-    /// Jacobians from [`Multibody::point_jacobian`] plus a moving point's own motion.
-    /// With an active wrap, the exact derivative of [`GeometryPath::length`] (see the module
-    /// documentation).
+    /// `dL/dq`, one entry per coordinate (see [`ResolvedPath::length_gradient`]).
     pub fn length_gradient<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, q: &[T]) -> Vec<T> {
-        let pts = self.resolve(mb, kin, q);
-        if pts.iter().any(|p| p.wrap.is_some()) {
-            return self.wrapped_gradient(mb, kin, &pts);
-        }
-        let jac: Vec<Vec<Vec3<T>>> = pts.iter().map(|p| point_jacobian(mb, kin, p)).collect();
-        let mut g = vec![T::zero(); mb.nq()];
-        for (i, w) in pts.windows(2).enumerate() {
-            let u = unit(w[1].position - w[0].position);
-            for (c, gc) in g.iter_mut().enumerate() {
-                *gc += u.dot(&(jac[i + 1][c] - jac[i][c]));
-            }
-        }
-        g
+        self.at(mb, kin, q).length_gradient()
     }
 
     /// Moment arms `r_k = -dL/dq_k` (OpenSim's convention: positive when a tension produces
@@ -720,6 +678,88 @@ fn nodes_length<S: Real>(path: &[Node<S>]) -> S {
 
 /// The surface length between two consecutive resolved points that are the tangent points of
 /// one wrap.
+/// A [`GeometryPath`] resolved at one configuration ([`GeometryPath::at`]). Muscle blocks read
+/// two or three of these quantities per derivative pass; resolving once keeps the wrapping
+/// (most of a path's cost) to one computation per pass.
+pub struct ResolvedPath<'a, T: Real> {
+    path: &'a GeometryPath,
+    mb: &'a Multibody,
+    kin: &'a Kinematics<T>,
+    pts: Vec<ResolvedPoint<T>>,
+    wrapped: bool,
+    /// With an active wrap both the speed and the gradient need it.
+    wrapped_gradient: std::cell::OnceCell<Vec<T>>,
+}
+
+impl<T: Real> ResolvedPath<'_, T> {
+    /// `L = sum |p_{i+1} - p_i|` over the active points, plus the arcs over wrap surfaces.
+    pub fn length(&self) -> T {
+        let mut l = T::zero();
+        for w in self.pts.windows(2) {
+            if let Some(arc) = wrap_arc(&w[0], &w[1]) {
+                l += arc;
+                continue;
+            }
+            let d = w[1].position - w[0].position;
+            // Skip coincident points: sqrt at 0 has no derivative.
+            if d.dot(&d).re() > 0.0 {
+                l += d.norm();
+            }
+        }
+        l
+    }
+
+    fn wrapped_gradient(&self) -> &Vec<T> {
+        self.wrapped_gradient.get_or_init(|| self.path.wrapped_gradient(self.mb, self.kin, &self.pts))
+    }
+
+    /// Lengthening speed `dL/dt = sum u_i . (v_{i+1} - v_i)`, `u_i` the unit vector of segment
+    /// `i` and `v` the ground velocities of the points (including a moving point's motion on
+    /// its body); the kinematics must include `qd`. With an active wrap it is `dL/dq . qd`.
+    pub fn lengthening_speed(&self, qd: &[T]) -> T {
+        let (mb, kin) = (self.mb, self.kin);
+        if self.wrapped {
+            return self.wrapped_gradient().iter().zip(qd).fold(T::zero(), |acc, (g, v)| acc + *g * *v);
+        }
+        let vel: Vec<Vec3<T>> = self
+            .pts
+            .iter()
+            .map(|p| {
+                let mut rel = Vec3::zero();
+                for (c, col) in &p.local_partials {
+                    rel = rel + col.scale(qd[*c]);
+                }
+                mb.point_velocity(kin, p.body, &p.local) + kin.pose[p.body].rot.mul_vec(&rel)
+            })
+            .collect();
+        let mut s = T::zero();
+        for (i, w) in self.pts.windows(2).enumerate() {
+            let u = unit(w[1].position - w[0].position);
+            s += u.dot(&(vel[i + 1] - vel[i]));
+        }
+        s
+    }
+
+    /// `dL/dq` (one entry per coordinate): `sum_i u_i . (J_{i+1} - J_i)`, `J` the point
+    /// Jacobians from [`Multibody::point_jacobian`] plus a moving point's own motion. With an
+    /// active wrap, the exact derivative of [`Self::length`] (see the module documentation).
+    pub fn length_gradient(&self) -> Vec<T> {
+        let (mb, kin) = (self.mb, self.kin);
+        if self.wrapped {
+            return self.wrapped_gradient().clone();
+        }
+        let jac: Vec<Vec<Vec3<T>>> = self.pts.iter().map(|p| point_jacobian(mb, kin, p)).collect();
+        let mut g = vec![T::zero(); mb.nq()];
+        for (i, w) in self.pts.windows(2).enumerate() {
+            let u = unit(w[1].position - w[0].position);
+            for (c, gc) in g.iter_mut().enumerate() {
+                *gc += u.dot(&(jac[i + 1][c] - jac[i][c]));
+            }
+        }
+        g
+    }
+}
+
 fn wrap_arc<T: Real>(a: &ResolvedPoint<T>, b: &ResolvedPoint<T>) -> Option<T> {
     match (a.wrap, b.wrap) {
         (Some((wa, false)), Some((wb, true))) if wa == wb => b.arc,

@@ -114,25 +114,20 @@ impl VectorFn for MuscleMomentBlock {
         let nq = mb.nq();
         let q = scatter(nq, &self.coords, &x[..n]);
         let zero = vec![T::zero(); nq];
-        let (kin, f) = match self.tendon {
-            TendonState::Rigid => {
-                let qd = scatter(nq, &self.coords, &x[n..2 * n]);
-                let kin = mb.kinematics_masked(&q, &qd, &zero, Some(&self.mask));
-                let l = m.path.length(mb, &kin, &q);
-                let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
-                let f = m.rigid(x[2 * n], l, v).tendon_force;
-                (kin, f)
-            }
-            TendonState::Compliant => (mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask)), x[n] * m.max_isometric_force()),
-            TendonState::FiberLength => {
-                let kin = mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask));
-                let l = m.path.length(mb, &kin, &q);
-                // The tension depends on the lengths only; activation and speed are placeholders.
-                let f = m.fiber_length_explicit(T::cst(1.0), l, T::zero(), x[n]).tendon_force;
-                (kin, f)
-            }
+        // Speeds matter only for the rigid tendon's force-velocity relation.
+        let qd = match self.tendon {
+            TendonState::Rigid => scatter(nq, &self.coords, &x[n..2 * n]),
+            TendonState::Compliant | TendonState::FiberLength => zero.clone(),
         };
-        let grad = m.path.length_gradient(mb, &kin, &q);
+        let kin = mb.kinematics_masked(&q, &qd, &zero, Some(&self.mask));
+        let path = m.path.at(mb, &kin, &q);
+        let f = match self.tendon {
+            TendonState::Rigid => m.rigid(x[2 * n], path.length(), path.lengthening_speed(&qd)).tendon_force,
+            TendonState::Compliant => x[n] * m.max_isometric_force(),
+            // The tension depends on the lengths only; activation and speed are placeholders.
+            TendonState::FiberLength => m.fiber_length_explicit(T::cst(1.0), path.length(), T::zero(), x[n]).tendon_force,
+        };
+        let grad = path.length_gradient();
         for (j, &c) in self.coords.iter().enumerate() {
             out[j] = f * grad[c];
         }
@@ -181,8 +176,8 @@ impl VectorFn for CompliantMuscleBlock {
         let q = scatter(nq, &self.coords, &x[..n]);
         let qd = scatter(nq, &self.coords, &x[n..2 * n]);
         let kin = mb.kinematics_masked(&q, &qd, &vec![T::zero(); nq], Some(&self.mask));
-        let l = m.path.length(mb, &kin, &q);
-        let v = m.path.lengthening_speed(mb, &kin, &q, &qd);
+        let path = m.path.at(mb, &kin, &q);
+        let (l, v) = (path.length(), path.lengthening_speed(&qd));
         let a = x[2 * n];
         out[0] = match self.output {
             CompliantMuscleOutput::EquilibriumResidual => m.compliant_implicit(a, l, v, x[2 * n + 1], x[2 * n + 2]).equilibrium_residual,
