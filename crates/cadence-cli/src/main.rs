@@ -15,6 +15,10 @@ use cadence_ocp::Scheme;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+// Derivative passes allocate many small vectors; mimalloc serves them faster than glibc's malloc.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 const USAGE: &str = "\
 cadence - musculoskeletal optimal control by direct collocation
 
