@@ -5,7 +5,7 @@
 
 use crate::bike_rider::{self, BikeRiderLayout, BikeRiderParams};
 use crate::formulation::{self, CoordinateActuator, ImplicitOptions, VariableLayout};
-use crate::tracking::{tracking_cost, OutputKind, TrackingGoal};
+use crate::tracking::{coordinate_or_state_output, tracking_cost, OutputKind, TrackingGoal};
 use cadence_model::ad::{self, VectorFn};
 use cadence_model::crank::CrankLoad;
 use cadence_model::model::Model;
@@ -379,13 +379,8 @@ fn tracked_output(model: &Model, layout: &BikeRiderLayout, vars: &VariableLayout
             return Ok((OutputKind::BodyAngle { body: layout.calcn[side], coords, factor: 180.0 / PI }, inputs));
         }
     }
-    for (c, coord) in model.multibody.coordinates.iter().enumerate() {
-        if name == format!("{}_deg", coord.name) {
-            return Ok((OutputKind::Input { factor: 180.0 / PI }, vec![VarRef::State(vars.q[c])]));
-        }
-    }
-    if let Some(i) = problem.state_index(name) {
-        return Ok((OutputKind::Input { factor: 1.0 }, vec![VarRef::State(i)]));
+    if let Some(found) = coordinate_or_state_output(model, problem, &vars.q, name) {
+        return Ok(found);
     }
     Err(format!(
         "'{name}' is not an output: expected pedal_force_x_r_N, pedal_force_y_r_N, pedal_angle_r_deg (or _l), <coordinate>_deg, or a state name"

@@ -8,7 +8,8 @@
 //! closed-loop constraints, muscles converted to DeGroote-Fregly 2016.
 
 use crate::formulation::{self, ExplicitOptions, ImplicitOptions, VariableLayout};
-use crate::tracking::{tracking_cost, OutputKind, TrackingBlock, TrackingGoal};
+use cadence_model::path::ResolvedPath;
+use crate::tracking::{coordinate_or_state_output, tracking_cost, OutputKind, TrackingBlock, TrackingGoal};
 use cadence_model::ad;
 use cadence_model::force::ForceElement;
 use cadence_model::model::Model;
@@ -452,13 +453,8 @@ pub fn output_kind(model: &Model, vars: &VariableLayout, problem: &Problem, name
         let coords = moving(&[from, to]);
         return Ok((OutputKind::SegmentAngle { from, to, coords: coords.clone(), factor: 180.0 / PI }, coord_inputs(&coords)));
     }
-    for (c, coord) in mb.coordinates.iter().enumerate() {
-        if name == format!("{}_deg", coord.name) {
-            return Ok((OutputKind::Input { factor: 180.0 / PI }, vec![VarRef::State(vars.q[c])]));
-        }
-    }
-    if let Some(i) = problem.state_index(name) {
-        return Ok((OutputKind::Input { factor: 1.0 }, vec![VarRef::State(i)]));
+    if let Some(found) = coordinate_or_state_output(model, problem, &vars.q, name) {
+        return Ok(found);
     }
     Err(format!(
         "'{name}' is not an output: expected spring_force_x:<spring>, spring_force_y:<spring>, segment_angle_deg:<body>:<body>, <coordinate>_deg, or a state name"
@@ -586,8 +582,9 @@ pub fn trajectory_from_files(
         // constraint multipliers, so the equations of motion hold at the guess.
         let mut tau = vec![0.0; nq];
         for (m, muscle) in model.muscles.iter().enumerate() {
-            let f = tendon_force(model, vars, m, &states[k], &kin, &q, &qd);
-            let g = muscle.path.length_gradient(mb, &kin, &q);
+            let path = muscle.path.at(mb, &kin, &q);
+            let f = tendon_force(model, vars, m, &states[k], &path, &qd);
+            let g = path.length_gradient();
             for c in 0..nq {
                 tau[c] -= f * g[c];
             }
@@ -627,11 +624,9 @@ pub fn trajectory_from_files(
 
 /// Tendon force (N) of muscle `m` at one point's states, from whichever tendon state the layout
 /// gives it (fibre length, normalised tendon force, or none for a rigid tendon).
-fn tendon_force(model: &Model, vars: &VariableLayout, m: usize, s: &[f64], kin: &cadence_model::multibody::Kinematics<f64>, q: &[f64], qd: &[f64]) -> f64 {
-    let mb = &model.multibody;
+fn tendon_force(model: &Model, vars: &VariableLayout, m: usize, s: &[f64], path: &ResolvedPath<f64>, qd: &[f64]) -> f64 {
     let muscle = &model.muscles[m];
-    let l = muscle.path.length(mb, kin, q);
-    let v = muscle.path.lengthening_speed(mb, kin, q, qd);
+    let (l, v) = (path.length(), path.lengthening_speed(qd));
     let a = s[vars.a[m]];
     if let Some(lm) = vars.fiber_length.get(m).copied().flatten() {
         muscle.fiber_length_explicit(a, l, v, s[lm]).tendon_force
@@ -715,8 +710,8 @@ impl OsimPedalingProblem {
             let q: Vec<f64> = self.vars.q.iter().map(|&i| s[i]).collect();
             let qd: Vec<f64> = self.vars.qd.iter().map(|&i| s[i]).collect();
             let kin = mb.kinematics(&q, &qd, &vec![0.0; mb.nq()]);
-            for m in 0..self.model.muscles.len() {
-                row.push(tendon_force(&self.model, &self.vars, m, s, &kin, &q, &qd));
+            for (m, muscle) in self.model.muscles.iter().enumerate() {
+                row.push(tendon_force(&self.model, &self.vars, m, s, &muscle.path.at(mb, &kin, &q), &qd));
             }
             rows.push(row);
         }

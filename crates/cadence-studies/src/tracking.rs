@@ -319,3 +319,19 @@ pub fn tracking_cost(
         },
     })
 }
+
+/// The outputs every task understands: `<coordinate>_deg` (a coordinate in degrees) or the name
+/// of a state. `q_states[c]` is the state index of coordinate `c`. `None` when `name` is neither.
+pub fn coordinate_or_state_output(
+    model: &Model,
+    problem: &cadence_ocp::Problem,
+    q_states: &[usize],
+    name: &str,
+) -> Option<(OutputKind, Vec<cadence_ocp::VarRef>)> {
+    for (c, coord) in model.multibody.coordinates.iter().enumerate() {
+        if name == format!("{}_deg", coord.name) {
+            return Some((OutputKind::Input { factor: 180.0 / std::f64::consts::PI }, vec![cadence_ocp::VarRef::State(q_states[c])]));
+        }
+    }
+    problem.state_index(name).map(|i| (OutputKind::Input { factor: 1.0 }, vec![cadence_ocp::VarRef::State(i)]))
+}
