@@ -1,9 +1,10 @@
 //! `cadence bench`: solve the built-in demo (the settings of examples/pedaling.toml) at the
 //! requested mesh and at a baseline mesh in the same run, and report where the time goes.
 
-use crate::output::{status_name, TimingJson};
-use crate::run::{self, cores};
-use crate::study::{self, Study};
+use crate::run;
+use cadence_studies::study::run::{build, status_name};
+use cadence_studies::study::summary::{cores, TimingJson};
+use cadence_studies::study::{self, LoadedStudy};
 use cadence_nlp::Iteration;
 use cadence_ocp::{ProblemSize, Scheme};
 use serde::Serialize;
@@ -16,8 +17,8 @@ use std::time::Instant;
 pub const DEMO: &str = include_str!("../../../examples/pedaling.toml");
 pub const DEMO_NAME: &str = "examples/pedaling.toml (built in)";
 
-pub fn demo_study() -> Result<Study, String> {
-    study::parse(DEMO, Path::new(DEMO_NAME)).map_err(|e| e.to_string())
+pub fn demo_study() -> Result<LoadedStudy, String> {
+    study::parse(DEMO, Path::new(DEMO_NAME), None).map_err(|e| e.to_string())
 }
 
 pub struct BenchArgs {
@@ -77,19 +78,19 @@ struct Report {
     ratios: Option<Ratios>,
 }
 
-fn solve_case(study: &Study, label: &str, repeat: usize, quiet_progress: bool) -> Result<Case, String> {
+fn solve_case(study: &LoadedStudy, label: &str, repeat: usize, quiet_progress: bool) -> Result<Case, String> {
     let mut runs = vec![];
     let mut size = ProblemSize::default();
     for k in 0..repeat {
         let t0 = Instant::now();
-        let (_cp, tr) = run::build(study)?;
+        let (_cp, tr) = build(study)?;
         let build_s = t0.elapsed().as_secs_f64();
         size = tr.size();
         if !quiet_progress {
-            eprint!("  {label}: {} nodes, {}, run {}/{} ... ", study.mesh.nodes, study.mesh.scheme.name(), k + 1, repeat);
+            eprint!("  {label}: {} nodes, {}, run {}/{} ... ", study.study.mesh.nodes, study.study.mesh.scheme.name(), k + 1, repeat);
             let _ = std::io::stderr().flush();
         }
-        let sol = tr.solve(&study.solver, &mut |_: &Iteration| true);
+        let sol = tr.solve(&study.study.solver, &mut |_: &Iteration| true);
         let r = RunResult {
             status: status_name(&sol.status),
             success: sol.status.is_success(),
@@ -111,8 +112,8 @@ fn solve_case(study: &Study, label: &str, repeat: usize, quiet_progress: bool) -
     let median_solve_s = times[times.len() / 2];
     Ok(Case {
         label: label.into(),
-        nodes: study.mesh.nodes,
-        scheme: study.mesh.scheme.name().into(),
+        nodes: study.study.mesh.nodes,
+        scheme: study.study.mesh.scheme.name().into(),
         size,
         runs,
         best,
@@ -129,17 +130,17 @@ pub fn bench(args: &BenchArgs) -> ExitCode {
         }
     };
     if let Some(n) = args.nodes {
-        demo.mesh.nodes = n;
+        demo.study.mesh.nodes = n;
     }
     if let Some(s) = args.scheme {
-        demo.mesh.scheme = s;
+        demo.study.mesh.scheme = s;
     }
     if let Some(m) = args.max_iter {
-        demo.solver.max_iter = m;
+        demo.study.solver.max_iter = m;
     }
     let mut baseline = demo.clone();
-    baseline.mesh.nodes = args.baseline_nodes;
-    for (what, n) in [("--nodes", demo.mesh.nodes), ("--baseline-nodes", baseline.mesh.nodes)] {
+    baseline.study.mesh.nodes = args.baseline_nodes;
+    for (what, n) in [("--nodes", demo.study.mesh.nodes), ("--baseline-nodes", baseline.study.mesh.nodes)] {
         if !(study::NODES_MIN..=study::NODES_MAX).contains(&n) && !(what == "--baseline-nodes" && n == 0) {
             eprintln!("error: {what} {n} is out of range: expected an integer in [{}, {}]", study::NODES_MIN, study::NODES_MAX);
             return ExitCode::from(run::EXIT_BAD_INPUT);
@@ -151,7 +152,7 @@ pub fn bench(args: &BenchArgs) -> ExitCode {
             env!("CARGO_PKG_VERSION"),
             DEMO_NAME,
             cores(),
-            format!("{:?}", demo.solver.backend).to_lowercase(),
+            format!("{:?}", demo.study.solver.backend).to_lowercase(),
             args.repeat
         );
     }
@@ -192,9 +193,9 @@ pub fn bench(args: &BenchArgs) -> ExitCode {
         cadence_version: env!("CARGO_PKG_VERSION"),
         study: DEMO_NAME,
         cores: cores(),
-        solver_backend: format!("{:?}", demo.solver.backend).to_lowercase(),
+        solver_backend: format!("{:?}", demo.study.solver.backend).to_lowercase(),
         repeat: args.repeat,
-        max_iter: demo.solver.max_iter,
+        max_iter: demo.study.solver.max_iter,
         cases,
         ratios,
     };
@@ -313,7 +314,7 @@ pub fn bench_model(path: &std::path::Path, repeat: usize) -> std::process::ExitC
     let (io_b, io_m) = stats(&mut io);
     let (r_b, r_m) = stats(&mut read);
     let (f_b, f_m) = stats(&mut full);
-    println!("cadence {} bench model {} ({} runs, {} cores)", env!("CARGO_PKG_VERSION"), path.display(), repeat, crate::run::cores());
+    println!("cadence {} bench model {} ({} runs, {} cores)", env!("CARGO_PKG_VERSION"), path.display(), repeat, cores());
     println!("  {:<40} {:>10} {:>10}", "", "best (ms)", "median (ms)");
     println!("  {:<40} {:>10.3} {:>10.3}", "read the file's bytes (baseline)", io_b, io_m);
     println!("  {:<40} {:>10.3} {:>10.3}", "parse .osim into the multibody tree", r_b, r_m);

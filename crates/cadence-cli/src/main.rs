@@ -1,15 +1,11 @@
-//! `cadence`: run a study file (`cadence run`), benchmark the built-in demo (`cadence bench`) or
-//! summarise an OpenSim model (`cadence inspect`).
+//! `cadence`: run a study file or its sweep (`cadence run`, `cadence sweep`), benchmark the
+//! built-in demo (`cadence bench`) or summarise an OpenSim model (`cadence inspect`). The
+//! studies themselves are `cadence_studies::study`; this binary parses, prints and writes.
 
 mod bench;
-mod bench_park;
 mod inspect;
-mod osim_run;
-mod osim_study;
-mod output;
 mod report;
 mod run;
-mod study;
 
 use cadence_ocp::Scheme;
 use std::path::PathBuf;
@@ -25,7 +21,6 @@ cadence - musculoskeletal optimal control by direct collocation
 Usage:
   cadence run <study.toml> [--out DIR] [--data DIR]
   cadence sweep <study.toml> [--out DIR] [--data DIR] [--cases A,B,...]
-  cadence bench park2022 [--data DIR] [--no-moco] [--park-study] [--json]
   cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
   cadence inspect <model.osim> [--strict]
   cadence help | --help | -h
@@ -33,22 +28,16 @@ Usage:
 
 Commands:
   run     Solve the study file and write states.sto, controls.sto, outputs.csv,
-          iterations.csv and summary.json into its output folder: --out DIR (relative to
-          the working directory) if given, else [output] dir or out/<study file stem>,
-          relative to the study file's folder. The study file format is described in
-          docs/study-file.md; examples/pedaling.toml is the demo. A study on an OpenSim
-          model ([model] kind = \"osim\") also writes report.html; its paths that start
-          with $data/ are read from --data DIR (examples/park2022/tracking.toml: --data
+          iterations.csv, report.html and summary.json into its output folder: --out
+          DIR (relative to the working directory) if given, else [output] dir or
+          out/<study file stem>, relative to the study file's folder. The study file
+          format is described in docs/study-file.md; examples/pedaling.toml is the demo
+          (the built-in bicycle rider). A study's paths that start with $data/ are read
+          from --data DIR (examples/park2022/tracking.toml: --data
           ../shared/data/park2020).
-  sweep   Run every [[sweep.cases]] of an OpenSim study (each the study with some keys
-          changed) into <out>/<case>/, then write results.csv and report.html (table of
-          all cases, their curves overlaid) into <out>. --cases runs only the named cases.
-  bench park2022 [--data DIR] [--no-moco] [--park-study] [--json]
-          Solve examples/park2022/moco_formulation.toml (Park's model, the problem
-          tools/bench/moco_park2022.py gives Moco) and, where the opensim Python
-          package is installed, the same problem in Moco 4.6 in the same run; print
-          both times and their ratio. --park-study also times Park's own formulation
-          (examples/park2022/tracking.toml). --data defaults to ../shared/data/park2020.
+  sweep   Run every [[sweep.cases]] of a study (each the study with some keys changed)
+          into <out>/<case>/, then write results.csv and report.html (table of all
+          cases, their curves overlaid) into <out>. --cases runs only the named cases.
   bench model <file.osim> [--repeat K]
           Time loading an OpenSim model (best and median of K runs, default 20).
   bench   Solve the built-in demo (the settings of examples/pedaling.toml) at --nodes
@@ -133,36 +122,14 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
             return ExitCode::from(run::EXIT_BAD_INPUT);
         }
     }
-    let osim = std::fs::read_to_string(&p).map(|t| osim_study::is_osim_study(&t)).unwrap_or(false);
-    match (osim, sweep) {
-        (true, false) => osim_run::run(&p, out.as_deref(), data.as_deref()),
-        (true, true) => osim_run::sweep(&p, out.as_deref(), data.as_deref(), only.as_deref()),
-        (false, false) => run::run(&p, out.as_deref()),
-        (false, true) => {
-            eprintln!("error: {}: `cadence sweep` runs studies on OpenSim models ([model] kind = \"osim\") with [[sweep.cases]]", p.display());
-            ExitCode::from(run::EXIT_BAD_INPUT)
-        }
+    if sweep {
+        run::sweep(&p, out.as_deref(), data.as_deref(), only.as_deref())
+    } else {
+        run::run(&p, out.as_deref(), data.as_deref())
     }
 }
 
 fn cmd_bench(args: &[String]) -> ExitCode {
-    if args.first().map(String::as_str) == Some("park2022") {
-        let mut b = bench_park::ParkBenchArgs { data: None, moco: true, park_study: false, json: false };
-        let mut it = args[1..].iter();
-        while let Some(a) = it.next() {
-            match a.as_str() {
-                "--data" => match value(&mut it, "--data") {
-                    Ok(v) => b.data = Some(PathBuf::from(v)),
-                    Err(e) => return usage_error(&e),
-                },
-                "--no-moco" => b.moco = false,
-                "--park-study" => b.park_study = true,
-                "--json" => b.json = true,
-                s => return usage_error(&format!("unknown argument `{s}` for `cadence bench park2022`")),
-            }
-        }
-        return bench_park::bench_park2022(&b);
-    }
     if args.first().map(String::as_str) == Some("model") {
         // `cadence bench model <file.osim> [--repeat K]`
         let mut file = None;

@@ -1,5 +1,13 @@
 //! Self-contained HTML reports: inline SVG line plots (no scripts, no external files) and tables.
 
+use cadence_ocp::{Scheme, Trajectory};
+use cadence_studies::cycling::guess::trajectory_from_files;
+use cadence_studies::cycling::outputs::CyclingOutputs;
+use cadence_studies::cycling::CyclingProblem;
+use cadence_studies::study::run::RunResult;
+use cadence_studies::study::summary::Summary;
+use cadence_studies::study::LoadedStudy;
+
 /// One line of a plot.
 pub struct Series {
     pub name: String,
@@ -152,6 +160,113 @@ td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}} th{{background:#
         body
     )
 }
+
+// ---------------------------------------------------------------------------------------------
+// The report of a run: its summary and plots of its outputs over the crank cycle.
+
+/// The `[report]` overlay (a published solution) read with the problem's own names and
+/// evaluated with the same output blocks.
+pub fn overlay(study: &LoadedStudy, problem: &CyclingProblem) -> Result<Option<(String, CyclingOutputs, Trajectory)>, String> {
+    let r = &study.study.report;
+    match (&r.overlay_states, &r.overlay_controls) {
+        (Some(st), Some(ct)) => {
+            let traj = trajectory_from_files(problem.osim.as_ref(), &problem.model, &problem.vars, &problem.problem, false, st, ct, problem.task.duration())
+                .map_err(|e| format!("report.overlay_states / report.overlay_controls: {e}"))?;
+            // A file's rows are all mesh points; its averages are trapezoidal.
+            let outs = problem.outputs(&traj, Scheme::Trapezoidal, |_| true);
+            Ok(Some((r.overlay_label.clone().unwrap_or_else(|| "reference".into()), outs, traj)))
+        }
+        _ => Ok(None),
+    }
+}
+
+pub fn summary_html(s: &Summary) -> String {
+    let mut rows = vec![
+        vec!["status".into(), format!("{} ({})", s.status, s.status_message)],
+        vec!["iterations".into(), s.iterations.to_string()],
+        vec!["objective".into(), format!("{:.6}", s.objective)],
+    ];
+    for (g, v) in &s.term_groups {
+        rows.push(vec![format!("  {g} term"), format!("{v:.6}")]);
+    }
+    if !s.tracking.is_empty() {
+        rows.push(vec!["all tracked outputs within 1 SD at every node".into(), s.all_within_one_sd.to_string()]);
+    }
+    rows.extend([
+        vec!["average crank power".into(), format!("{:.2} W", s.average_power_w)],
+        vec!["average cadence".into(), format!("{:.2} rpm", s.average_cadence_rpm)],
+        vec!["max constraint violation".into(), format!("{:.2e} ({})", s.max_violation, s.worst_constraint)],
+        vec!["solve time".into(), format!("{:.2} s ({} cores)", s.solve_time_s, s.cores)],
+        vec!["mesh".into(), format!("{} nodes, {}", s.nodes, s.scheme)],
+    ]);
+    table(&["".into(), "value".into()], &rows)
+}
+
+/// Tracked outputs against their references (+- 1 SD), crank power, and every excitation, over
+/// the cycle (crank angle through the fixed cycle time), for each run and the overlay.
+pub fn plots_html(problem: &CyclingProblem, runs: &[(String, &RunResult)], overlay: Option<&(String, CyclingOutputs, Trajectory)>) -> String {
+    let duration = problem.task.duration();
+    let degrees = 360.0 * problem.task.revolutions;
+    let angle = |t: &[f64]| t.iter().map(|v| degrees * v / duration).collect::<Vec<f64>>();
+    let column = |outs: &CyclingOutputs, label: &str| outs.labels.iter().position(|l| l == label);
+    let curves = |title: &str, unit: &str, label: &str, with_band: bool, w: f64, h: f64| -> String {
+        let Some((_, first)) = runs.first() else { return String::new() };
+        let Some(col) = column(&first.outputs, label) else { return String::new() };
+        let x = angle(&first.outputs.rows.iter().map(|r| r[0]).collect::<Vec<_>>());
+        let band = with_band.then(|| Band {
+            name: "reference mean +- 1 SD".into(),
+            x: x.clone(),
+            lower: first.outputs.rows.iter().map(|r| r[col + 1] - r[col + 2]).collect(),
+            upper: first.outputs.rows.iter().map(|r| r[col + 1] + r[col + 2]).collect(),
+        });
+        let mut series = vec![];
+        for (k, (name, r)) in runs.iter().enumerate() {
+            let Some(c) = column(&r.outputs, label) else { continue };
+            series.push(Series { name: name.clone(), x: angle(&r.outputs.rows.iter().map(|r| r[0]).collect::<Vec<_>>()), y: r.outputs.rows.iter().map(|r| r[c]).collect(), color: COLORS[k % COLORS.len()], dashed: false });
+        }
+        if let Some((name, outs, _)) = overlay {
+            if let Some(c) = column(outs, label) {
+                series.push(Series { name: name.clone(), x: angle(&outs.rows.iter().map(|r| r[0]).collect::<Vec<_>>()), y: outs.rows.iter().map(|r| r[c]).collect(), color: "#000", dashed: true });
+            }
+        }
+        line_plot(title, "crank angle (deg)", unit, &series, band.as_ref(), w, h)
+    };
+    let mut s = String::new();
+    if !problem.tracked.is_empty() {
+        s.push_str("<h2>Tracked outputs</h2><div class=\"plots\">");
+        for t in &problem.tracked {
+            let o = &t.goal.output;
+            let unit = if o.starts_with("spring_force") || o.starts_with("pedal_force") {
+                "N"
+            } else if o.ends_with("_deg") || o.starts_with("segment_angle_deg") {
+                "deg"
+            } else {
+                ""
+            };
+            s.push_str(&curves(o, unit, o, true, 460.0, 280.0));
+        }
+        s.push_str("</div>");
+    }
+    s.push_str("<h2>Crank</h2><div class=\"plots\">");
+    s.push_str(&curves("crank power", "W", "crank_power_w", false, 460.0, 280.0));
+    s.push_str(&curves("cadence", "rpm", "cadence_rpm", false, 460.0, 280.0));
+    s.push_str("</div><h2>Excitations</h2><div class=\"plots\">");
+    for (m, muscle) in problem.model.muscles.iter().enumerate() {
+        let e = problem.vars.e[m];
+        let mut series = vec![];
+        for (k, (name, r)) in runs.iter().enumerate() {
+            let traj = &r.solution.trajectory;
+            series.push(Series { name: name.clone(), x: angle(&traj.time), y: traj.controls.iter().map(|u| u[e]).collect(), color: COLORS[k % COLORS.len()], dashed: false });
+        }
+        if let Some((name, _, traj)) = overlay {
+            series.push(Series { name: name.clone(), x: angle(&traj.time), y: traj.controls.iter().map(|u| u[e]).collect(), color: "#000", dashed: true });
+        }
+        s.push_str(&line_plot(&muscle.name, "crank angle (deg)", "excitation", &series, None, 340.0, 220.0));
+    }
+    s.push_str("</div>");
+    s
+}
+
 
 #[cfg(test)]
 mod tests {

@@ -1,53 +1,19 @@
-//! `cadence run <study.toml> [--out DIR]`.
+//! `cadence run <study.toml>` and `cadence sweep <study.toml>`: the library runs the study;
+//! this module prints its progress and results and writes the report.
 
-use crate::output::{self, group_terms, status_name, RunInfo};
-use crate::study::{self, LoadedStudy, Study};
+use crate::report;
 use cadence_nlp::Iteration;
-use cadence_ocp::{transcribe, Transcription};
-use cadence_studies::cycling::{self, CyclingProblem, LoadSpec};
+use cadence_studies::study::run::{self, Observer, RunResult, Setup, StageSummary};
+use cadence_studies::study::summary::{self, cores, group_terms, Summary};
+use cadence_studies::study::{self, sweep, LoadedStudy};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 /// Exit codes: 0 converged, 1 the solve failed (files are still written), 2 bad input or
 /// setup failure (nothing solved), 3 internal error.
 pub const EXIT_SOLVE_FAILED: u8 = 1;
 pub const EXIT_BAD_INPUT: u8 = 2;
-
-pub fn cores() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
-}
-
-/// Build the problem and its transcription for a study. Errors are about the study's values.
-pub fn build(study: &Study) -> Result<(CyclingProblem, Transcription), String> {
-    let cp = cycling::build(&study.model.rider, &study.task)?;
-    let tr = transcribe(&cp.problem, study.mesh.scheme, study.mesh.nodes, &cp.guess)?;
-    Ok((cp, tr))
-}
-
-/// One line describing the task, e.g. "90 rpm, 1 revolution, constant power 150 W, effort: activation^3".
-pub fn describe_task(study: &Study) -> String {
-    let t = &study.task;
-    let load = match &t.load {
-        LoadSpec::ConstantPower { power_w, .. } => format!("constant-power load {power_w} W"),
-        LoadSpec::Isokinetic => "isokinetic ergometer".to_string(),
-        LoadSpec::Road { total_mass_kg, gear_ratio, grade, .. } => {
-            format!("road load ({total_mass_kg} kg, gear ratio {gear_ratio}, grade {grade})")
-        }
-        LoadSpec::Table { variable, x, .. } => format!("tabulated load ({} points vs {variable:?})", x.len()),
-    };
-    let revs = if t.revolutions == 1.0 { "1 revolution".to_string() } else { format!("{} revolutions", t.revolutions) };
-    let of = format!("{:?}", t.effort.of).to_lowercase();
-    let mut s = format!(
-        "{} rpm, {revs}, {load}, minimise {} x integral of sum {of}^{} over the muscles",
-        t.cadence_rpm, t.effort.weight, t.effort.exponent
-    );
-    if let Some(p) = t.average_power_w {
-        s.push_str(&format!(", average crank power {p} W"));
-    }
-    s
-}
 
 pub fn progress_header() -> String {
     format!("{:>5}  {:>13}  {:>9}  {:>9}  {:>6}  {:>8}  {:>9}", "iter", "objective", "inf_pr", "inf_du", "lg(mu)", "alpha_pr", "time")
@@ -67,151 +33,264 @@ pub fn progress_line(it: &Iteration) -> String {
     )
 }
 
-pub fn run(study_path: &Path, out_override: Option<&Path>) -> ExitCode {
-    let loaded: LoadedStudy = match study::load(study_path) {
-        Ok(s) => s,
+/// Prints the run's header and one line per iteration (`quiet`: one line per stage only).
+struct Printer {
+    quiet: bool,
+}
+
+impl Observer for Printer {
+    fn setup(&mut self, s: &Setup) {
+        if self.quiet {
+            return;
+        }
+        let z = &s.size;
+        println!("  model      {}", s.model);
+        println!("  task       {}", s.task);
+        println!("  mesh       {}", s.mesh);
+        println!(
+            "  NLP        {} variables, {} constraints, {} Jacobian and {} Hessian nonzeros (built in {:.2} s)",
+            z.variables, z.constraints, z.jacobian_nonzeros, z.hessian_nonzeros, s.build_time_s
+        );
+        for (k, line) in s.solver.iter().enumerate() {
+            let label = if s.solver.len() == 1 { "solver".to_string() } else { format!("stage {}", k + 1) };
+            println!("  {label:<10} {line}, {} cores", cores());
+        }
+    }
+    fn stage_start(&mut self, label: &str) {
+        if self.quiet {
+            return;
+        }
+        println!();
+        println!("{label}");
+        println!("{}", progress_header());
+    }
+    fn iteration(&mut self, it: &Iteration) {
+        if !self.quiet {
+            println!("{}", progress_line(it));
+            let _ = std::io::stdout().flush();
+        }
+    }
+    fn stage_end(&mut self, st: &StageSummary) {
+        let indent = if self.quiet { "    " } else { "  " };
+        println!("{indent}{} ({} nodes): {} after {} iterations, {:.2} s, objective {:.6e}", st.mesh, st.nodes, st.status, st.iterations, st.solve_time_s, st.objective);
+    }
+}
+
+fn load(study_path: &Path, data: Option<&Path>) -> Result<LoadedStudy, ExitCode> {
+    study::load(study_path, data).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(EXIT_BAD_INPUT)
+    })
+}
+
+/// Create the output folder and check that it can be written, before any solving.
+fn writable(dir: &Path) -> Result<(), String> {
+    if dir.as_os_str().is_empty() {
+        return Err("the output folder is empty: give a folder path".into());
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the output folder {}: {e}", dir.display()))?;
+    let probe = dir.join(".cadence-write-check");
+    std::fs::write(&probe, b"").map_err(|e| format!("cannot write into the output folder {}: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Write one run's files (with its report.html) into `dir`.
+fn write_case(dir: &Path, study: &LoadedStudy, r: &RunResult, case: Option<&str>) -> Result<Summary, String> {
+    let overlay = report::overlay(study, &r.problem)?;
+    // The summary's own numbers go into the report, so it is made first with the file list it
+    // will have.
+    let files: Vec<(String, PathBuf)> = ["states.sto", "controls.sto", "outputs.csv", "iterations.csv", "report.html", "summary.json"].iter().map(|f| (f.to_string(), dir.join(f))).collect();
+    let s = summary::summary(study, r, case, &files);
+    let title = format!("Cadence: {}", case.map(str::to_string).unwrap_or_else(|| study.path.display().to_string()));
+    let html = report::page(&title, &(report::summary_html(&s) + &report::plots_html(&r.problem, &[(String::from("Cadence"), r)], overlay.as_ref())));
+    summary::write_run(dir, study, r, case, &[("report.html", html)])
+}
+
+fn print_result(s: &Summary, r: &RunResult) {
+    let row = |k: &str, v: String| println!("  {k:<32} {v}");
+    println!();
+    println!("Results");
+    row("status", format!("{} - {}", s.status, s.status_message));
+    row("iterations", s.iterations.to_string());
+    row("objective", format!("{:.6e}", s.objective));
+    for (name, v, n) in group_terms(&r.solution.terms) {
+        let detail = if n > 1 { format!("  (sum of {n} terms, each in summary.json)") } else { String::new() };
+        row(&format!("  {name}"), format!("{v:.6e}{detail}"));
+    }
+    for t in &s.tracking {
+        row(&format!("  {}", t.output), format!("sum sq {:.4}, {} of {} nodes outside 1 SD", t.sum_of_squares, t.points_outside_one_sd, t.points));
+    }
+    row("average crank power", format!("{:.2} W", s.average_power_w));
+    row("average cadence", format!("{:.2} rpm", s.average_cadence_rpm));
+    row("max constraint violation", format!("{:.2e} ({})", s.max_violation, s.worst_constraint));
+    let t = &r.solution.timing;
+    row("solve time", format!("{:.2} s (last stage: evaluation {:.2} s, solver {:.2} s), {} cores", s.solve_time_s, t.evaluation_s(), t.solver_s, s.cores));
+    for w in &s.warnings {
+        row("warning", w.clone());
+    }
+}
+
+/// `cadence run`.
+pub fn run(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> ExitCode {
+    let loaded = match load(study_path, data) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let dir = loaded.output_dir(out);
+    if let Err(e) = writable(&dir) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    println!("cadence {} run {}", env!("CARGO_PKG_VERSION"), study_path.display());
+    let r = match run::run(&loaded, &mut Printer { quiet: false }) {
+        Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
-    let s = &loaded.study;
-    let out_dir = loaded.output_dir(out_override);
-    // Fail before a long solve if the results cannot be written.
-    if let Err(e) = std::fs::create_dir_all(&out_dir) {
-        eprintln!("error: cannot create the output folder {}: {e}", out_dir.display());
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-
-    println!("cadence {} run {}", env!("CARGO_PKG_VERSION"), study_path.display());
-    let t0 = Instant::now();
-    let (cp, tr) = match build(s) {
-        Ok(x) => x,
-        Err(e) => {
-            eprintln!("error: {}: the problem cannot be set up: {e}", study_path.display());
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
-    };
-    let build_time_s = t0.elapsed().as_secs_f64();
-    let size = tr.size();
-    let r = &s.model.rider;
-    println!(
-        "  model      {}: {} coordinates, {} muscles ({} tendons), height {} m, mass {} kg",
-        s.model.kind.name(),
-        cp.model.multibody.nq(),
-        cp.model.muscles.len(),
-        if r.compliant_tendons { "compliant" } else { "rigid" },
-        r.height_m,
-        r.mass_kg
-    );
-    println!("  task       {}", describe_task(s));
-    println!("  mesh       {} nodes, {}", s.mesh.nodes, s.mesh.scheme.name());
-    println!(
-        "  NLP        {} variables, {} constraints, {} Jacobian and {} Hessian nonzeros (built in {:.2} s)",
-        size.variables, size.constraints, size.jacobian_nonzeros, size.hessian_nonzeros, build_time_s
-    );
-    println!(
-        "  solver     {}, tol {:e}, max_iter {}, {} Hessian, {} cores",
-        format!("{:?}", s.solver.backend).to_lowercase(),
-        s.solver.tol,
-        s.solver.max_iter,
-        format!("{:?}", s.solver.hessian).to_lowercase(),
-        cores()
-    );
-    let mut tr = tr;
-    let mut warm_start = None;
-    if let Some(w) = s.mesh.warm_start_nodes {
-        // Mesh continuation: a coarse solve from the built-in guess seeds the full mesh.
-        let coarse = match transcribe(&cp.problem, s.mesh.scheme, w, &cp.guess) {
-            Ok(t) => t,
-            Err(e) => {
-                eprintln!("error: {}: the coarse mesh cannot be set up: {e}", study_path.display());
-                return ExitCode::from(EXIT_BAD_INPUT);
-            }
-        };
-        println!();
-        println!("Warm start: {w} nodes");
-        println!("{}", progress_header());
-        let csol = coarse.solve(&s.solver, &mut |it: &Iteration| {
-            println!("{}", progress_line(it));
-            let _ = std::io::stdout().flush();
-            true
-        });
-        println!("  warm start {} after {} iterations, {:.2} s", status_name(&csol.status), csol.iterations, csol.timing.total_s);
-        tr = match transcribe(&cp.problem, s.mesh.scheme, s.mesh.nodes, &csol.trajectory) {
-            Ok(t) => t,
-            Err(e) => {
-                eprintln!("error: {}: the problem cannot be set up: {e}", study_path.display());
-                return ExitCode::from(EXIT_BAD_INPUT);
-            }
-        };
-        warm_start = Some(output::WarmStartInfo {
-            nodes: w,
-            status: status_name(&csol.status),
-            iterations: csol.iterations,
-            solve_time_s: csol.timing.total_s,
-        });
-        println!();
-        println!("Full mesh: {} nodes", s.mesh.nodes);
-    }
-    println!();
-    println!("{}", progress_header());
-    let mut log: Vec<Iteration> = vec![];
-    let sol = tr.solve(&s.solver, &mut |it: &Iteration| {
-        println!("{}", progress_line(it));
-        let _ = std::io::stdout().flush();
-        log.push(it.clone());
-        true
-    });
-    let outs = cp.outputs(&sol.trajectory, s.mesh.scheme);
-
-    println!();
-    println!("Results");
-    let row = |k: &str, v: String| println!("  {k:<24} {v}");
-    row("status", format!("{} - {}", status_name(&sol.status), sol.status.describe()));
-    row("iterations", sol.iterations.to_string());
-    row("objective", format!("{:.6e}", sol.objective));
-    for (name, v, n) in group_terms(&sol.terms) {
-        let detail = if n > 1 { format!("  (sum of {n} terms, each in summary.json)") } else { String::new() };
-        row(&format!("  {name}"), format!("{v:.6e}{detail}"));
-    }
-    row("average crank power", format!("{:.2} W", outs.average_power_w));
-    row("average cadence", format!("{:.2} rpm", outs.average_cadence_rpm));
-    row("max constraint violation", format!("{:.2e} ({})", sol.max_violation, sol.worst_constraint));
-    let t = &sol.timing;
-    row(
-        "solve time",
-        format!("{:.2} s (function and derivative evaluation {:.2} s, solver {:.2} s)", t.total_s, t.evaluation_s(), t.solver_s),
-    );
-    for w in &sol.nlp.warnings {
-        row("warning", w.clone());
-    }
-
-    let info = RunInfo {
-        study_path,
-        model: s.model.kind.name(),
-        scheme: s.mesh.scheme.name(),
-        nodes: s.mesh.nodes,
-        build_time_s,
-        cores: cores(),
-        warm_start: warm_start.clone(),
-    };
-    let files: Vec<(String, PathBuf)> = match output::write_all(&out_dir, &sol, &outs, &log, &info) {
-        Ok(f) => f,
+    let s = match write_case(&dir, &loaded, &r, None) {
+        Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(EXIT_SOLVE_FAILED);
         }
     };
+    print_result(&s, &r);
     println!();
     println!("Files written");
-    for (_, p) in &files {
-        println!("  {}", p.display());
+    for p in s.files.values() {
+        println!("  {p}");
     }
-    if sol.status.is_success() {
+    if s.success {
         ExitCode::SUCCESS
     } else {
-        eprintln!("cadence: the solve did not converge ({}); the files hold the last iterate", status_name(&sol.status));
+        eprintln!("cadence: the solve did not converge ({}); the files hold the last iterate", s.status);
         ExitCode::from(EXIT_SOLVE_FAILED)
     }
+}
+
+/// `cadence sweep`: every case of `[sweep]`, each into `<out>/<case>/`, then results.csv and
+/// report.html in `<out>`. Exit 0 only when every case converged.
+pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: Option<&[String]>) -> ExitCode {
+    let base = match load(study_path, data) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    // Every case must parse before anything is solved.
+    let cases = match sweep::cases(&base, only) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let root = base.output_dir(out);
+    if let Err(e) = writable(&root) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    println!("cadence {} sweep {}: {} cases, {} cores", env!("CARGO_PKG_VERSION"), study_path.display(), cases.len(), cores());
+    let mut summaries: Vec<Result<Summary, String>> = vec![];
+    let results = sweep::run_cases(&cases, &mut Printer { quiet: true }, |name, l, r| {
+        let s = match r {
+            Ok(r) => write_case(&root.join(name), l, r, Some(name)),
+            Err(e) => Err(e.clone()),
+        };
+        match &s {
+            Ok(s) => println!("case {name}: {} after {} iterations, {:.2} s: objective {:.6}, within 1 SD everywhere: {}", s.status, s.iterations, s.solve_time_s, s.objective, s.all_within_one_sd),
+            Err(e) => println!("case {name}: error: {e}"),
+        }
+        summaries.push(s);
+    });
+    let table = results_table(&base, &cases, &summaries);
+    let mut text = table.0.join(",") + "\n";
+    for r in &table.1 {
+        text.push_str(&(r.join(",") + "\n"));
+    }
+    if let Err(e) = summary::write(&root.join("results.csv"), &text) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_SOLVE_FAILED);
+    }
+    // The report: the table, then every case's curves together.
+    let mut body = report::table(&table.0, &table.1);
+    let ok: Vec<(String, &RunResult)> = cases.iter().zip(&results).filter_map(|((n, _), r)| r.as_ref().ok().map(|r| (n.clone(), r))).collect();
+    if let Some((_, first)) = ok.first() {
+        let overlay = report::overlay(&base, &first.problem).ok().flatten();
+        body.push_str(&report::plots_html(&first.problem, &ok, overlay.as_ref()));
+    }
+    body.push_str("<p>Each case's own report.html, summary.json and trajectories are in its folder.</p>");
+    if let Err(e) = summary::write(&root.join("report.html"), &report::page(&format!("Cadence sweep: {}", study_path.display()), &body)) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_SOLVE_FAILED);
+    }
+    println!();
+    println!("{}", table.0.join("  "));
+    for r in &table.1 {
+        println!("{}", r.join("  "));
+    }
+    println!();
+    println!("Files written: {} and {}", root.join("results.csv").display(), root.join("report.html").display());
+    if summaries.iter().all(|s| s.as_ref().is_ok_and(|s| s.success)) {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("cadence: not every case converged (see results.csv)");
+        ExitCode::from(EXIT_SOLVE_FAILED)
+    }
+}
+
+/// `results.csv`: one row per case: its name, nodes, the keys it sets, then what it gave.
+fn results_table(base: &LoadedStudy, cases: &[(String, LoadedStudy)], summaries: &[Result<Summary, String>]) -> (Vec<String>, Vec<Vec<String>>) {
+    // The swept keys (other than mesh.nodes, which has its own column), in order of first use.
+    let mut keys: Vec<String> = vec![];
+    for c in &base.study.sweep.cases {
+        for (k, _) in sweep::case_settings(c) {
+            if k != "mesh.nodes" && !keys.contains(&k) {
+                keys.push(k);
+            }
+        }
+    }
+    // Term groups over every case, in order of first appearance.
+    let mut groups: Vec<String> = vec![];
+    for s in summaries.iter().flatten() {
+        for g in s.term_groups.keys() {
+            if !groups.contains(g) {
+                groups.push(g.clone());
+            }
+        }
+    }
+    let mut header: Vec<String> = vec!["case".into(), "nodes".into()];
+    header.extend(keys.iter().cloned());
+    header.extend(["status", "iterations", "objective"].map(String::from));
+    header.extend(groups.iter().map(|g| format!("{g}_term")));
+    header.extend(["within_1sd", "average_power_w", "average_cadence_rpm", "solve_time_s", "max_violation"].map(String::from));
+    let mut rows = vec![];
+    for ((name, l), s) in cases.iter().zip(summaries) {
+        let mut row = vec![name.clone(), l.study.mesh.nodes.to_string()];
+        let set = base.study.sweep.cases.iter().find(|c| &c.name == name).map(sweep::case_settings).unwrap_or_default();
+        for k in &keys {
+            row.push(set.iter().find(|(kk, _)| kk == k).map(|(_, v)| v.clone()).unwrap_or_default());
+        }
+        match s {
+            Ok(s) => {
+                row.extend([s.status.clone(), s.iterations.to_string(), format!("{:.6}", s.objective)]);
+                row.extend(groups.iter().map(|g| s.term_groups.get(g).map(|v| format!("{v:.6}")).unwrap_or_default()));
+                row.extend([
+                    s.all_within_one_sd.to_string(),
+                    format!("{:.3}", s.average_power_w),
+                    format!("{:.3}", s.average_cadence_rpm),
+                    format!("{:.3}", s.solve_time_s),
+                    format!("{:.2e}", s.max_violation),
+                ]);
+            }
+            Err(e) => {
+                // A CSV cell: no commas or line breaks.
+                row.push(format!("error: {}", e.replace([',', '\n'], ";")));
+                row.resize(header.len(), String::new());
+            }
+        }
+        rows.push(row);
+    }
+    (header, rows)
 }

@@ -205,7 +205,7 @@ dir = \"results\"   # relative to the study file's folder
     let mut lines = csv.lines();
     let head = lines.next().unwrap();
     assert!(head.starts_with("time,crank_angle_deg,cadence_rpm,crank_power_w,pedal_force_x_r_N"), "{head}");
-    assert!(head.contains("vasti_r_force_N"), "{head}");
+    assert!(head.contains("vasti_r_tendon_force_N"), "{head}");
     let ncol = head.split(',').count();
     let body: Vec<&str> = lines.collect();
     assert_eq!(body.len(), 6);

@@ -28,6 +28,48 @@ impl Scheme {
             Scheme::HermiteSimpson => "hermite-simpson",
         }
     }
+
+    /// Quadrature weights of the scheme's integrals at each of `n_points` collocation points
+    /// (Hermite-Simpson: mesh points and midpoints alternating), as multiples of the mesh
+    /// interval h: right rectangles, trapezoids, or Simpson's rule over each interval.
+    pub fn quadrature_weights(&self, n_points: usize) -> Vec<f64> {
+        (0..n_points)
+            .map(|p| match self {
+                Scheme::BackwardEuler => f64::from(u8::from(p > 0)),
+                Scheme::Trapezoidal => {
+                    if p == 0 || p == n_points - 1 {
+                        0.5
+                    } else {
+                        1.0
+                    }
+                }
+                Scheme::HermiteSimpson => {
+                    if p % 2 == 1 {
+                        4.0 / 6.0
+                    } else if p == 0 || p == n_points - 1 {
+                        1.0 / 6.0
+                    } else {
+                        2.0 / 6.0
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// Time average of values at the collocation points of a uniform mesh with the scheme's
+    /// quadrature (so that a constrained average reads back as the value it was held to).
+    pub fn time_average(&self, values: &[f64]) -> f64 {
+        if values.len() < 2 {
+            return values.first().copied().unwrap_or(0.0);
+        }
+        let w = self.quadrature_weights(values.len());
+        let (mut s, mut ws) = (0.0, 0.0);
+        for (x, w) in values.iter().zip(&w) {
+            s += w * x;
+            ws += w;
+        }
+        s / ws
+    }
 }
 
 /// The NLP together with the map from its variables back to trajectories.
@@ -328,34 +370,7 @@ pub fn transcribe(problem: &Problem, scheme: Scheme, n_mesh: usize, guess: &Traj
             }
         }
     }
-    // Quadrature weights per point, as multiples of h.
-    let quad: Vec<f64> = (0..n_points)
-        .map(|p| match scheme {
-            Scheme::BackwardEuler => {
-                if p == 0 {
-                    0.0
-                } else {
-                    1.0
-                }
-            }
-            Scheme::Trapezoidal => {
-                if p == 0 || p == n_points - 1 {
-                    0.5
-                } else {
-                    1.0
-                }
-            }
-            Scheme::HermiteSimpson => {
-                if p % 2 == 1 {
-                    4.0 / 6.0
-                } else if p == 0 || p == n_points - 1 {
-                    1.0 / 6.0
-                } else {
-                    2.0 / 6.0
-                }
-            }
-        })
-        .collect();
+    let quad = scheme.quadrature_weights(n_points);
     for cost in &problem.costs {
         let term = nlp.add_term(cost.term.name.clone());
         for p in 0..n_points {

@@ -1,8 +1,10 @@
-//! Task builders: the built-in bicycle-rider model, the model-to-problem formulation, and the
-//! cycling task with its goals and initial guess.
+//! Studies: where the model comes from ([`source`]: the built-in bicycle rider or an OpenSim
+//! file), what to solve ([`cycling`], built from [`goals`] on a [`formulation`] of the model),
+//! and the study file with its runner and sweeps ([`study`]).
 
 pub mod bike_rider;
 pub mod cycling;
 pub mod formulation;
-pub mod osim_pedaling;
-pub mod tracking;
+pub mod goals;
+pub mod source;
+pub mod study;

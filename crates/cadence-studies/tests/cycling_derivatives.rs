@@ -7,7 +7,7 @@ use cadence_studies::bike_rider::BikeRiderParams;
 use cadence_studies::cycling::{self, CyclingTask};
 
 fn check(params: BikeRiderParams, task: CyclingTask, scheme: Scheme) {
-    let cp = cycling::build(&params, &task).unwrap();
+    let cp = cycling::build_rider(&params, &task).unwrap();
     let tr = transcribe(&cp.problem, scheme, 3, &cp.guess).unwrap();
     // Perturb the guess so no derivative is accidentally zero.
     let x: Vec<f64> = tr.nlp.x0.iter().enumerate().map(|(i, v)| v + 0.01 * (((i * 37) % 13) as f64 - 6.0) / 6.0).collect();
@@ -37,6 +37,6 @@ fn pedal_spring_blocks_match_finite_differences() {
     // A softer spring than the default: the finite-difference reference loses digits in
     // proportion to the stiffness (the analytic derivatives do not).
     let params = BikeRiderParams { pedal: PedalConnection::Spring, pedal_spring_stiffness: 2e2, ..Default::default() };
-    let task = CyclingTask { load: LoadSpec::Isokinetic, average_power_w: Some(150.0), ..Default::default() };
+    let task = CyclingTask { load: Some(LoadSpec::Isokinetic), average_power_w: Some(150.0), ..Default::default() };
     check(params, task, Scheme::Trapezoidal);
 }

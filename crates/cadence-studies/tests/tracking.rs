@@ -4,7 +4,7 @@ use cadence_ocp::assembly::derivative_errors;
 use cadence_ocp::{transcribe, Scheme};
 use cadence_studies::bike_rider::BikeRiderParams;
 use cadence_studies::cycling::{self, CyclingTask, LoadSpec};
-use cadence_studies::tracking::{Abscissa, ReferenceSeries, Sd, TrackingGoal};
+use cadence_studies::goals::tracking::{Abscissa, ReferenceSeries, Sd, TrackingGoal};
 use std::path::PathBuf;
 
 fn reference_csv(name: &str, mean: impl Fn(f64) -> f64, sd: f64) -> PathBuf {
@@ -36,7 +36,7 @@ fn goal(output: &str, reference: PathBuf, weight: f64) -> TrackingGoal {
 }
 
 fn task(tracking: Vec<TrackingGoal>) -> CyclingTask {
-    CyclingTask { load: LoadSpec::Isokinetic, average_power_w: Some(150.0), tracking, ..Default::default() }
+    CyclingTask { load: Some(LoadSpec::Isokinetic), average_power_w: Some(150.0), tracking, ..Default::default() }
 }
 
 #[test]
@@ -58,7 +58,7 @@ fn tracking_blocks_have_exact_derivatives() {
     let ang = reference_csv("ang", |a| 10.0 + 5.0 * a.to_radians().cos(), 5.0);
     let knee = reference_csv("knee", |_| -70.0, 10.0);
     let t = task(vec![goal("pedal_force_y_r_N", f, 1.0), goal("pedal_angle_l_deg", ang, 1.0), goal("knee_angle_r_deg", knee, 0.5)]);
-    let cp = cycling::build(&BikeRiderParams::default(), &t).unwrap();
+    let cp = cycling::build_rider(&BikeRiderParams::default(), &t).unwrap();
     let tr = transcribe(&cp.problem, Scheme::Trapezoidal, 3, &cp.guess).unwrap();
     let x: Vec<f64> = tr.nlp.x0.iter().enumerate().map(|(i, v)| v + 0.01 * (((i * 37) % 13) as f64 - 6.0) / 6.0).collect();
     let lambda: Vec<f64> = (0..tr.nlp.row_names.len()).map(|i| 0.5 - 0.1 * ((i * 3 % 11) as f64)).collect();
@@ -69,7 +69,7 @@ fn tracking_blocks_have_exact_derivatives() {
 #[test]
 fn unknown_output_is_named() {
     let p = reference_csv("unknown", |_| 0.0, 1.0);
-    let e = cycling::build(&BikeRiderParams::default(), &task(vec![goal("elbow_deg", p, 1.0)])).err().unwrap();
+    let e = cycling::build_rider(&BikeRiderParams::default(), &task(vec![goal("elbow_deg", p, 1.0)])).err().unwrap();
     assert!(e.contains("task.tracking[0].output") && e.contains("elbow_deg"), "{e}");
 }
 
@@ -78,11 +78,11 @@ fn solve_follows_a_pedal_angle_reference() {
     // Ask for a constant pedal angle (15 deg toes down, SD 1 deg) with a strong weight; the
     // solution must follow it.
     let p = reference_csv("flat", |_| -15.0, 1.0);
-    let cp = cycling::build(&BikeRiderParams::default(), &task(vec![goal("pedal_angle_r_deg", p, 10.0)])).unwrap();
+    let cp = cycling::build_rider(&BikeRiderParams::default(), &task(vec![goal("pedal_angle_r_deg", p, 10.0)])).unwrap();
     let tr = transcribe(&cp.problem, Scheme::HermiteSimpson, 13, &cp.guess).unwrap();
     let sol = tr.solve(&SolverOptions::default(), &mut |_| true);
     assert!(sol.status.is_success(), "{:?}", sol.status);
-    let out = cp.outputs(&sol.trajectory, Scheme::HermiteSimpson);
+    let out = cp.outputs(&sol.trajectory, Scheme::HermiteSimpson, |p| tr.is_mesh_point(p));
     let col = out.labels.iter().position(|l| l == "pedal_angle_r_deg").unwrap();
     let worst = out.rows.iter().map(|r| (r[col] + 15.0).abs()).fold(0.0, f64::max);
     let tracking = sol.terms.iter().find(|(n, _)| n.starts_with("tracking")).unwrap().1;

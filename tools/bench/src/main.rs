@@ -1,5 +1,7 @@
-//! `cadence bench park2022`: Park 2022's model in Cadence and, where the `opensim` Python
-//! package is installed, in Moco 4.6 on the same problem in the same run.
+//! `bench-park2022` (`cargo run --release -p cadence-bench -- [--data DIR] [--no-moco]
+//! [--park-study] [--json]`): Park 2022's model in Cadence and, where the `opensim` Python
+//! package is installed, in Moco 4.6 on the same problem in the same run. A harness of the
+//! source tree, not part of the installed `cadence` binary.
 //!
 //! The shared problem is examples/park2022/moco_formulation.toml, which states what
 //! tools/bench/moco_park2022.py gives Moco (state tracking of Park's N31 optimum plus cubed
@@ -7,14 +9,20 @@
 //! `--park-study` the N31 solve of Park's own formulation (examples/park2022/tracking.toml) is
 //! timed as well.
 
-use crate::osim_run::solve_case;
-use crate::osim_study;
-use crate::run::{cores, EXIT_BAD_INPUT, EXIT_SOLVE_FAILED};
+use cadence_studies::study::run::{self, Quiet};
+use cadence_studies::study::summary::cores;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
-pub struct ParkBenchArgs {
+// Derivative passes allocate many small vectors; mimalloc serves them faster (as in `cadence`).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+const EXIT_SOLVE_FAILED: u8 = 1;
+const EXIT_BAD_INPUT: u8 = 2;
+
+struct ParkBenchArgs {
     pub data: Option<PathBuf>,
     pub moco: bool,
     pub park_study: bool,
@@ -41,7 +49,7 @@ struct ParkBenchReport {
     moco_skipped: Option<String>,
 }
 
-/// The repository root: where this binary was built from, else the working directory.
+/// The repository root: where this harness was built from, else the working directory.
 fn repo_root() -> PathBuf {
     let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     if built.join("examples/park2022").is_dir() {
@@ -52,14 +60,18 @@ fn repo_root() -> PathBuf {
 }
 
 fn cadence_case(study: &Path, data: &Path, label: &str) -> Result<Timed, String> {
-    let text = std::fs::read_to_string(study).map_err(|e| format!("{}: {e}", study.display()))?;
-    let loaded = osim_study::parse(&text, study, Some(data)).map_err(|e| e.to_string())?;
-    let out = std::env::temp_dir().join(format!("cadence-bench-park2022-{}-{label}", std::process::id()));
-    let r = solve_case(&loaded, &out, Some(label), true);
-    let _ = std::fs::remove_dir_all(&out);
-    let r = r?;
-    let s = &r.summary;
-    Ok(Timed { tool: "cadence".into(), problem: label.into(), status: s.status.clone(), success: s.success, iterations: Some(s.iterations), objective: s.objective, solve_time_s: s.solve_time_s })
+    let loaded = cadence_studies::study::load(study, Some(data)).map_err(|e| e.to_string())?;
+    let r = run::run(&loaded, &mut Quiet)?;
+    let sol = &r.solution;
+    Ok(Timed {
+        tool: "cadence".into(),
+        problem: label.into(),
+        status: run::status_name(&sol.status),
+        success: sol.status.is_success(),
+        iterations: Some(r.iterations()),
+        objective: sol.objective,
+        solve_time_s: r.solve_time_s(),
+    })
 }
 
 fn opensim_available() -> Result<(), String> {
@@ -88,7 +100,7 @@ fn moco_case(root: &Path, data: &Path) -> Result<Timed, String> {
     })
 }
 
-pub fn bench_park2022(args: &ParkBenchArgs) -> ExitCode {
+fn bench_park2022(args: &ParkBenchArgs) -> ExitCode {
     let root = repo_root();
     let data = args.data.clone().unwrap_or_else(|| root.join("../shared/data/park2020"));
     if !data.join("Pedaling_Model.osim").is_file() {
@@ -153,4 +165,33 @@ pub fn bench_park2022(args: &ParkBenchArgs) -> ExitCode {
     } else {
         ExitCode::from(EXIT_SOLVE_FAILED)
     }
+}
+
+fn main() -> ExitCode {
+    let mut b = ParkBenchArgs { data: None, moco: true, park_study: false, json: false };
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--data" => match it.next() {
+                Some(v) => b.data = Some(PathBuf::from(v)),
+                None => {
+                    eprintln!("error: --data needs a folder");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            },
+            "--no-moco" => b.moco = false,
+            "--park-study" => b.park_study = true,
+            "--json" => b.json = true,
+            "-h" | "--help" => {
+                println!("bench-park2022 [--data DIR] [--no-moco] [--park-study] [--json]\n\nSolves examples/park2022/moco_formulation.toml in Cadence and (with the opensim Python package) the same problem in Moco 4.6 with tools/bench/moco_park2022.py, and prints both times and their ratio. --park-study also times examples/park2022/tracking.toml. --data defaults to ../shared/data/park2020.");
+                return ExitCode::SUCCESS;
+            }
+            s => {
+                eprintln!("error: unknown argument `{s}` (bench-park2022 [--data DIR] [--no-moco] [--park-study] [--json])");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+        }
+    }
+    bench_park2022(&b)
 }

@@ -320,18 +320,22 @@ pub fn tracking_cost(
     })
 }
 
-/// The outputs every task understands: `<coordinate>_deg` (a coordinate in degrees) or the name
-/// of a state. `q_states[c]` is the state index of coordinate `c`. `None` when `name` is neither.
-pub fn coordinate_or_state_output(
-    model: &Model,
-    problem: &cadence_ocp::Problem,
-    q_states: &[usize],
-    name: &str,
-) -> Option<(OutputKind, Vec<cadence_ocp::VarRef>)> {
-    for (c, coord) in model.multibody.coordinates.iter().enumerate() {
-        if name == format!("{}_deg", coord.name) {
-            return Some((OutputKind::Input { factor: 180.0 / std::f64::consts::PI }, vec![cadence_ocp::VarRef::State(q_states[c])]));
+impl TrackingGoal {
+    /// Range checks; `key` (e.g. `task.tracking[0]`) names the goal in messages.
+    pub fn validate(&self, key: &str) -> Result<(), String> {
+        for (what, v) in [("weight", self.weight), ("scale", self.scale), ("offset", self.offset), ("shift", self.shift)] {
+            if !v.is_finite() || (what == "weight" && v < 0.0) || (what == "scale" && v == 0.0) {
+                let expected = match what {
+                    "weight" => " >= 0",
+                    "scale" => " other than 0",
+                    _ => "",
+                };
+                return Err(format!("{key}.{what} = {v} is out of range: expected a finite number{expected}"));
+            }
+        }
+        match (&self.sd_column, self.sd) {
+            (Some(_), None) | (None, Some(_)) => Ok(()),
+            _ => Err(format!("{key}: give either sd_column or sd")),
         }
     }
-    problem.state_index(name).map(|i| (OutputKind::Input { factor: 1.0 }, vec![cadence_ocp::VarRef::State(i)]))
 }

@@ -1,0 +1,156 @@
+//! The outputs of a cycling solve, per point (`outputs.csv`) and averaged: crank angle,
+//! cadence, crank power, the built-in rider's pedal forces and angles, every tracked output with
+//! its reference mean and SD, every coordinate, every muscle's tendon force.
+
+use super::CyclingProblem;
+use crate::formulation::VariableLayout;
+use crate::goals::average_power::CrankPowerBlock;
+use cadence_model::ad;
+use cadence_model::force::ForceElement;
+use cadence_model::model::Model;
+use cadence_model::multibody::Motion;
+use cadence_model::path::ResolvedPath;
+use cadence_ocp::{Scheme, Trajectory, VarRef};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Values along a trajectory, one row per point (first column time), and their averages.
+#[derive(Clone, Debug, Default)]
+pub struct CyclingOutputs {
+    pub labels: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+    /// Per tracking goal, its fit over the mesh points.
+    pub fits: Vec<TrackingFit>,
+    /// Time averages with the scheme's quadrature.
+    pub average_power_w: f64,
+    pub average_cadence_rpm: f64,
+}
+
+/// How well one tracked output follows its reference over the mesh points.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct TrackingFit {
+    pub output: String,
+    /// Sum of `((y - mean) / sd)^2`.
+    pub sum_of_squares: f64,
+    pub points: usize,
+    /// Points where `|y - mean| > sd`.
+    pub points_outside_one_sd: usize,
+}
+
+/// Tendon force (N) of muscle `m` at one point's states, from whichever tendon state the layout
+/// gives it (fibre length, normalised tendon force, or none for a rigid tendon).
+pub(crate) fn tendon_force(model: &Model, vars: &VariableLayout, m: usize, s: &[f64], path: &ResolvedPath<f64>, qd: &[f64]) -> f64 {
+    let muscle = &model.muscles[m];
+    let (l, v) = (path.length(), path.lengthening_speed(qd));
+    let a = s[vars.a[m]];
+    if let Some(lm) = vars.fiber_length.get(m).copied().flatten() {
+        muscle.fiber_length_explicit(a, l, v, s[lm]).tendon_force
+    } else if let Some(ft) = vars.ft.get(m).copied().flatten() {
+        s[ft] * muscle.max_isometric_force()
+    } else {
+        muscle.rigid(a, l, v).tendon_force
+    }
+}
+
+impl CyclingProblem {
+    /// Outputs at the trajectory's points. Averages use `scheme`'s quadrature (the one the solve
+    /// used, so a constrained average reads back as its target); the tracking fits count the
+    /// points `is_mesh` accepts (Hermite-Simpson midpoints carry no tracking term).
+    pub fn outputs(&self, traj: &Trajectory, scheme: Scheme, is_mesh: impl Fn(usize) -> bool) -> CyclingOutputs {
+        let model = &self.model;
+        let mb = &model.multibody;
+        let nq = mb.nq();
+        let crank = self.crank;
+        let mut labels: Vec<String> = ["time", "crank_angle_deg", "cadence_rpm", "crank_power_w"].iter().map(|s| s.to_string()).collect();
+        if self.rider.is_some() {
+            for s in ["r", "l"] {
+                labels.extend([format!("pedal_force_x_{s}_N"), format!("pedal_force_y_{s}_N"), format!("pedal_angle_{s}_deg")]);
+            }
+        }
+        for t in &self.tracked {
+            let o = &t.goal.output;
+            labels.extend([o.clone(), format!("{o}:reference_mean"), format!("{o}:reference_sd")]);
+        }
+        for (_, coord) in mb.coordinates.iter().enumerate().filter(|(c, _)| *c != crank) {
+            labels.push(match coord.motion {
+                Motion::Rotation => format!("{}_deg", coord.name),
+                Motion::Translation => format!("{}_m", coord.name),
+            });
+        }
+        for m in &model.muscles {
+            labels.push(format!("{}_tendon_force_N", m.name));
+        }
+        let (power_block, power_inputs) = CrankPowerBlock::new(model, &self.vars, crank);
+        let mut fits: Vec<TrackingFit> = self.tracked.iter().map(|t| TrackingFit { output: t.goal.output.clone(), ..Default::default() }).collect();
+        let mut rows = vec![];
+        let mut power = vec![];
+        for (k, &time) in traj.time.iter().enumerate() {
+            let s = &traj.states[k];
+            let u = &traj.controls[k];
+            let read = |r: &VarRef| match *r {
+                VarRef::State(i) => s[i],
+                VarRef::Control(i) => u[i],
+                _ => f64::NAN,
+            };
+            let q: Vec<f64> = self.vars.q.iter().map(|&i| s[i]).collect();
+            let qd: Vec<f64> = self.vars.qd.iter().map(|&i| s[i]).collect();
+            let x: Vec<f64> = power_inputs.iter().map(read).collect();
+            let mut p = [0.0];
+            ad::values(&power_block, &x, &[], &mut p);
+            power.push(p[0]);
+            let kin = mb.kinematics(&q, &qd, &vec![0.0; nq]);
+            let mut row = vec![time, q[crank].to_degrees(), qd[crank] * 60.0 / (2.0 * PI), p[0]];
+            if let Some(layout) = &self.rider {
+                for side in 0..2 {
+                    // Force of the foot on the pedal: opposite to the constraint (or spring)
+                    // force on the foot.
+                    let on_foot: [f64; 2] = match self.vars.lambda.get(side) {
+                        Some(v) => [u[v[0]] * self.vars.lambda_scale, u[v[1]] * self.vars.lambda_scale],
+                        None => model
+                            .forces
+                            .iter()
+                            .find_map(|f| match f {
+                                ForceElement::PointToPointSpring(sp) if sp.body1 == layout.calcn[side] => {
+                                    let (f, _, _) = sp.force_on_body1(mb, &kin);
+                                    Some([f.x(), f.y()])
+                                }
+                                _ => None,
+                            })
+                            .unwrap_or([0.0, 0.0]),
+                    };
+                    let rot = kin.pose[layout.calcn[side]].rot;
+                    row.extend([-on_foot[0], -on_foot[1], rot.0[1][0].atan2(rot.0[0][0]).to_degrees()]);
+                }
+            }
+            for (t, fit) in self.tracked.iter().zip(&mut fits) {
+                let x: Vec<f64> = t.inputs.iter().map(read).collect();
+                let y = t.block.value(&x);
+                let reference = (t.reference)(time);
+                let (mean, sd) = (reference[0], reference[1]);
+                row.extend([y, mean, sd]);
+                if is_mesh(k) {
+                    fit.sum_of_squares += ((y - mean) / sd).powi(2);
+                    fit.points += 1;
+                    if (y - mean).abs() > sd {
+                        fit.points_outside_one_sd += 1;
+                    }
+                }
+            }
+            for (c, coord) in mb.coordinates.iter().enumerate().filter(|(c, _)| *c != crank) {
+                row.push(match coord.motion {
+                    Motion::Rotation => q[c].to_degrees(),
+                    Motion::Translation => q[c],
+                });
+            }
+            for (m, muscle) in model.muscles.iter().enumerate() {
+                row.push(tendon_force(model, &self.vars, m, s, &muscle.path.at(mb, &kin, &q), &qd));
+            }
+            rows.push(row);
+        }
+        let average_power_w = scheme.time_average(&power);
+        // Cadence as a crank sensor averages it: the time average of the crank speed.
+        let speed: Vec<f64> = traj.states.iter().map(|s| s[self.vars.qd[crank]]).collect();
+        let average_cadence_rpm = scheme.time_average(&speed) * 60.0 / (2.0 * PI);
+        CyclingOutputs { labels, rows, fits, average_power_w, average_cadence_rpm }
+    }
+}

@@ -1,0 +1,18 @@
+//! Goals: small units that add costs or constraints to a [`cadence_ocp::Problem`] built by a
+//! formulation. Each works on any model (built-in rider or `.osim`) and any task that has the
+//! variables it reads; each has its derivative test beside the others in `tests/`.
+//!
+//! | goal | adds |
+//! |---|---|
+//! | [`effort`] | `weight * integral sum_m x_m^p` over the muscles' activations or excitations |
+//! | [`tracking`] | `weight * mean ((y - ref) / sd)^2` of a named output against a reference series |
+//! | [`periodic`] | states (and excitations) equal at the first and last node, with offsets |
+//! | [`average_power`] | the average power the pedals deliver to the crank, within bounds |
+//!
+//! Named outputs (what tracking goals and reports can read) are resolved in [`outputs`].
+
+pub mod average_power;
+pub mod effort;
+pub mod outputs;
+pub mod periodic;
+pub mod tracking;

@@ -1,0 +1,214 @@
+//! The runner: model source -> task -> problem, then the solver schedule (mesh continuation,
+//! then each solver stage from the previous stage's result), then the outputs.
+
+use super::file::LoadedStudy;
+use super::Task;
+use crate::cycling::outputs::CyclingOutputs;
+use crate::cycling::{self, CyclingProblem, LoadSpec};
+use crate::source;
+use cadence_nlp::{Iteration, SolverOptions, Status};
+use cadence_ocp::{transcribe, OcpSolution, ProblemSize, Trajectory, Transcription};
+use serde::Serialize;
+use std::time::Instant;
+
+/// What a caller hears while a study runs (the CLI prints it; tests and sweeps may not).
+pub trait Observer {
+    /// The problem is built: one-line descriptions of what will be solved.
+    fn setup(&mut self, _setup: &Setup) {}
+    /// A solver stage starts.
+    fn stage_start(&mut self, _label: &str) {}
+    fn iteration(&mut self, _it: &Iteration) {}
+    fn stage_end(&mut self, _stage: &StageSummary) {}
+}
+
+/// An observer that ignores everything.
+pub struct Quiet;
+impl Observer for Quiet {}
+
+/// What was built, for the run's header.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub model: String,
+    pub task: String,
+    pub mesh: String,
+    pub size: ProblemSize,
+    pub build_time_s: f64,
+    /// One line per solver stage.
+    pub solver: Vec<String>,
+}
+
+/// One solver run.
+#[derive(Clone, Debug, Serialize)]
+pub struct StageSummary {
+    /// `warm start` (the coarse mesh of a continuation) or `full mesh`.
+    pub mesh: String,
+    pub nodes: usize,
+    pub backend: String,
+    pub hessian: String,
+    pub status: String,
+    pub iterations: usize,
+    pub objective: f64,
+    pub solve_time_s: f64,
+}
+
+/// What one study produced.
+pub struct RunResult {
+    pub problem: CyclingProblem,
+    /// The last stage's solution.
+    pub solution: OcpSolution,
+    pub outputs: CyclingOutputs,
+    /// Every iteration of the full-mesh stages, in order.
+    pub log: Vec<Iteration>,
+    pub stages: Vec<StageSummary>,
+    /// Model and problem construction and the first transcription, before any solve.
+    pub build_time_s: f64,
+}
+
+impl RunResult {
+    /// Iterations of the full-mesh stages.
+    pub fn iterations(&self) -> usize {
+        self.stages.iter().filter(|s| s.mesh == "full mesh").map(|s| s.iterations).sum()
+    }
+
+    /// Solve time of the full-mesh stages (s).
+    pub fn solve_time_s(&self) -> f64 {
+        self.stages.iter().filter(|s| s.mesh == "full mesh").map(|s| s.solve_time_s).sum()
+    }
+}
+
+/// Name of a status without its payload (`EvaluationError("...")` -> `EvaluationError`).
+pub fn status_name(status: &Status) -> String {
+    let debug = format!("{status:?}");
+    debug.split(['(', ' ', '{']).next().unwrap_or("").to_string()
+}
+
+fn backend_name(o: &SolverOptions) -> String {
+    format!("{:?}", o.backend).to_lowercase()
+}
+
+fn hessian_name(o: &SolverOptions) -> String {
+    format!("{:?}", o.hessian).to_lowercase()
+}
+
+/// One line describing a cycling task.
+pub fn describe_task(cp: &CyclingProblem) -> String {
+    let t = &cp.task;
+    let time = match (t.cadence_rpm, t.duration_s) {
+        (_, Some(d)) => format!("{d} s"),
+        (c, None) => format!("{} rpm", c.unwrap_or(90.0)),
+    };
+    let revs = if t.revolutions == 1.0 { "1 revolution".to_string() } else { format!("{} revolutions", t.revolutions) };
+    let load = match &t.load {
+        None => "the model's own crank load".to_string(),
+        Some(LoadSpec::ConstantPower { power_w, .. }) => format!("constant-power load {power_w} W"),
+        Some(LoadSpec::Isokinetic) => "isokinetic ergometer".to_string(),
+        Some(LoadSpec::Road { total_mass_kg, gear_ratio, grade, .. }) => format!("road load ({total_mass_kg} kg, gear ratio {gear_ratio}, grade {grade})"),
+        Some(LoadSpec::Table { variable, x, .. }) => format!("tabulated load ({} points vs {variable:?})", x.len()),
+    };
+    let mut s = format!("cycling, {time}, {revs}, {load}, {:?} formulation", t.formulation).to_lowercase();
+    let e = &t.effort;
+    if e.weight != 0.0 {
+        s.push_str(&format!(", minimise {} x integral of sum {:?}^{} over the muscles", e.weight, e.of, e.exponent).to_lowercase());
+    }
+    if let Some(p) = t.average_power_w {
+        s.push_str(&format!(", average crank power {p} W"));
+    }
+    if !t.tracking.is_empty() {
+        s.push_str(&format!(", {} tracking goals", t.tracking.len()));
+    }
+    s.push_str(&format!(", {:?} guess", t.guess.kind).to_lowercase());
+    s
+}
+
+/// The model, the problem and its transcription on the study's mesh (from the task's guess).
+/// Errors are about the study's values, prefixed with its file.
+pub fn build(study: &LoadedStudy) -> Result<(CyclingProblem, Transcription), String> {
+    let s = &study.study;
+    let loaded = source::load(&s.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
+    let problem = match &s.task {
+        Task::Cycling(task) => cycling::build(loaded, task),
+    }
+    .map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+    let tr = transcribe(&problem.problem, s.mesh.scheme, s.mesh.nodes, &problem.guess).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+    Ok((problem, tr))
+}
+
+/// Build and solve `study`. `Err` is a study that cannot be set up (nothing was solved); a
+/// solve that fails is an `Ok` whose solution says why and holds the last iterate.
+pub fn run(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<RunResult, String> {
+    let s = &study.study;
+    let t0 = Instant::now();
+    let (problem, mut tr) = build(study)?;
+    let build_time_s = t0.elapsed().as_secs_f64();
+    let (scheme, nodes) = (s.mesh.scheme, s.mesh.nodes);
+
+    let mut schedule: Vec<&SolverOptions> = vec![&s.solver];
+    schedule.extend(s.polish.as_ref());
+    let model = &problem.model;
+    observer.setup(&Setup {
+        model: format!(
+            "{}: {} coordinates, {} muscles, {} forces, {} constraints",
+            s.model.describe(),
+            model.multibody.nq(),
+            model.muscles.len(),
+            model.forces.len(),
+            model.constraints.len()
+        ),
+        task: describe_task(&problem),
+        mesh: match s.mesh.warm_start_nodes {
+            Some(w) => format!("{nodes} nodes, {} (first {w} nodes)", scheme.name()),
+            None => format!("{nodes} nodes, {}", scheme.name()),
+        },
+        size: tr.size(),
+        build_time_s,
+        solver: schedule
+            .iter()
+            .map(|o| format!("{}, {} Hessian, tol {:e}, max_iter {}", backend_name(o), hessian_name(o), o.tol, o.max_iter))
+            .collect(),
+    });
+
+    let mut stages = vec![];
+    let mut run_stage = |tr: &Transcription, opts: &SolverOptions, mesh: &str, n: usize, observer: &mut dyn Observer, log: Option<&mut Vec<Iteration>>| {
+        observer.stage_start(&format!("{mesh}: {n} nodes, {} {} Hessian", backend_name(opts), hessian_name(opts)));
+        let mut log = log;
+        let sol = tr.solve(opts, &mut |it: &Iteration| {
+            observer.iteration(it);
+            if let Some(l) = log.as_deref_mut() {
+                l.push(it.clone());
+            }
+            true
+        });
+        let st = StageSummary {
+            mesh: mesh.to_string(),
+            nodes: n,
+            backend: backend_name(opts),
+            hessian: hessian_name(opts),
+            status: status_name(&sol.status),
+            iterations: sol.iterations,
+            objective: sol.objective,
+            solve_time_s: sol.timing.total_s,
+        };
+        observer.stage_end(&st);
+        stages.push(st);
+        sol
+    };
+
+    // Mesh continuation: the whole schedule on the coarse mesh seeds the full mesh.
+    if let Some(w) = s.mesh.warm_start_nodes {
+        let mut guess: Trajectory = problem.guess.clone();
+        for opts in &schedule {
+            let coarse = transcribe(&problem.problem, scheme, w, &guess).map_err(|e| format!("{}: the coarse mesh cannot be set up: {e}", study.path.display()))?;
+            guess = run_stage(&coarse, opts, "warm start", w, observer, None).trajectory;
+        }
+        tr = transcribe(&problem.problem, scheme, nodes, &guess).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+    }
+    let mut log = vec![];
+    let mut solution = run_stage(&tr, schedule[0], "full mesh", nodes, observer, Some(&mut log));
+    for opts in &schedule[1..] {
+        // Each later stage starts from the previous stage's result, whatever its status.
+        let next = transcribe(&problem.problem, scheme, nodes, &solution.trajectory).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+        solution = run_stage(&next, opts, "full mesh", nodes, observer, Some(&mut log));
+    }
+    let outputs = problem.outputs(&solution.trajectory, scheme, |p| tr.is_mesh_point(p));
+    Ok(RunResult { problem, solution, outputs, log, stages, build_time_s })
+}

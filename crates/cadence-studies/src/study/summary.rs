@@ -1,0 +1,245 @@
+//! The files of a run: `states.sto`, `controls.sto`, `outputs.csv`, `iterations.csv` and
+//! `summary.json` (one schema for every study), plus any files the caller adds (the CLI's
+//! `report.html`).
+
+use super::file::LoadedStudy;
+use super::run::{status_name, RunResult, StageSummary};
+use crate::cycling::outputs::TrackingFit;
+use cadence_nlp::{Iteration, Timing};
+use cadence_ocp::ProblemSize;
+use cadence_osim::Table;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Objective terms grouped for display: every `effort <muscle>` term is summed into `effort`,
+/// every `tracking <output>` term into `tracking`; other terms stay as they are. Order of first
+/// appearance, with the number of terms in each group.
+pub fn group_terms(terms: &[(String, f64)]) -> Vec<(String, f64, usize)> {
+    let mut groups: Vec<(String, f64, usize)> = vec![];
+    for (name, v) in terms {
+        let group = match name.split_once(' ') {
+            Some((g @ ("effort" | "tracking"), _)) => g.to_string(),
+            _ => name.clone(),
+        };
+        match groups.iter_mut().find(|g| g.0 == group) {
+            Some(g) => {
+                g.1 += v;
+                g.2 += 1;
+            }
+            None => groups.push((group, *v, 1)),
+        }
+    }
+    groups
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TimingJson {
+    pub total_s: f64,
+    pub evaluation_s: f64,
+    pub objective_s: f64,
+    pub gradient_s: f64,
+    pub constraints_s: f64,
+    pub jacobian_s: f64,
+    pub hessian_s: f64,
+    pub setup_s: f64,
+    pub solver_s: f64,
+}
+
+impl From<&Timing> for TimingJson {
+    fn from(t: &Timing) -> Self {
+        TimingJson {
+            total_s: t.total_s,
+            evaluation_s: t.evaluation_s(),
+            objective_s: t.objective_s,
+            gradient_s: t.gradient_s,
+            constraints_s: t.constraints_s,
+            jacobian_s: t.jacobian_s,
+            hessian_s: t.hessian_s,
+            setup_s: t.setup_s,
+            solver_s: t.solver_s,
+        }
+    }
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub cadence_version: &'static str,
+    pub study: String,
+    /// The sweep case, for a case of `cadence sweep`.
+    pub case: Option<String>,
+    pub status: String,
+    pub status_message: String,
+    pub success: bool,
+    /// Iterations and solve time of the full-mesh stages (every stage is in `stages`).
+    pub iterations: usize,
+    pub solve_time_s: f64,
+    pub stages: Vec<StageSummary>,
+    pub objective: f64,
+    /// Every objective term by name (one per muscle for the effort goal).
+    pub terms: BTreeMap<String, f64>,
+    /// The terms grouped as in the printed table (`effort`, `tracking`: sums over their terms).
+    pub term_groups: BTreeMap<String, f64>,
+    pub tracking: Vec<TrackingFit>,
+    /// Every tracked output within +-1 SD of the reference mean at every mesh point (true when
+    /// nothing is tracked).
+    pub all_within_one_sd: bool,
+    pub average_power_w: f64,
+    pub average_cadence_rpm: f64,
+    pub max_violation: f64,
+    pub worst_constraint: String,
+    /// Problem construction and transcription, before the solver starts.
+    pub build_time_s: f64,
+    /// The last stage's timing split.
+    pub timing: TimingJson,
+    pub problem_size: ProblemSize,
+    /// `bicycle-rider`, or the `.osim` file.
+    pub model: String,
+    pub task: String,
+    pub formulation: String,
+    pub scheme: String,
+    pub nodes: usize,
+    pub solver_backend: String,
+    pub hessian: String,
+    pub cores: usize,
+    pub warnings: Vec<String>,
+    pub last_evaluation_error: Option<String>,
+    pub files: BTreeMap<String, String>,
+}
+
+/// Cores the solver may use.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
+pub fn summary(study: &LoadedStudy, r: &RunResult, case: Option<&str>, files: &[(String, PathBuf)]) -> Summary {
+    let sol = &r.solution;
+    let s = &study.study;
+    let last = s.polish.as_ref().unwrap_or(&s.solver);
+    Summary {
+        cadence_version: env!("CARGO_PKG_VERSION"),
+        study: std::fs::canonicalize(&study.path).unwrap_or_else(|_| study.path.clone()).display().to_string(),
+        case: case.map(str::to_string),
+        status: status_name(&sol.status),
+        status_message: sol.status.describe(),
+        success: sol.status.is_success(),
+        iterations: r.iterations(),
+        solve_time_s: r.solve_time_s(),
+        stages: r.stages.clone(),
+        objective: sol.objective,
+        terms: sol.terms.iter().cloned().collect(),
+        term_groups: group_terms(&sol.terms).into_iter().map(|(n, v, _)| (n, v)).collect(),
+        all_within_one_sd: r.outputs.fits.iter().all(|t| t.points_outside_one_sd == 0),
+        tracking: r.outputs.fits.clone(),
+        average_power_w: r.outputs.average_power_w,
+        average_cadence_rpm: r.outputs.average_cadence_rpm,
+        max_violation: sol.max_violation,
+        worst_constraint: sol.worst_constraint.clone(),
+        build_time_s: r.build_time_s,
+        timing: (&sol.timing).into(),
+        problem_size: sol.size,
+        model: s.model.describe(),
+        task: s.task.kind_name().to_string(),
+        formulation: format!("{:?}", r.problem.task.formulation).to_lowercase(),
+        scheme: s.mesh.scheme.name().to_string(),
+        nodes: s.mesh.nodes,
+        solver_backend: format!("{:?}", sol.nlp.backend).to_lowercase(),
+        hessian: format!("{:?}", last.hessian).to_lowercase(),
+        cores: cores(),
+        warnings: sol.nlp.warnings.clone(),
+        last_evaluation_error: sol.nlp.last_eval_error.clone(),
+        files: files.iter().map(|(k, p)| (k.clone(), p.display().to_string())).collect(),
+    }
+}
+
+/// An OpenSim storage table of one side of a trajectory (states or controls), in SI units and
+/// radians as the problem holds them.
+pub fn storage_table(name: &str, time: &[f64], labels: &[String], rows: &[Vec<f64>]) -> Table {
+    let mut table = Table::new(name, labels.to_vec());
+    table.in_degrees = false;
+    table.comments.push("Units are S.I. units (second, meters, Newtons, ...)".into());
+    table.comments.push("Angles are in radians.".into());
+    table.time = time.to_vec();
+    table.columns = (0..labels.len()).map(|j| rows.iter().map(|r| r.get(j).copied().unwrap_or(f64::NAN)).collect()).collect();
+    table
+}
+
+/// A header line of labels, then one comma-separated line per row.
+pub fn csv(labels: &[String], rows: &[Vec<f64>]) -> String {
+    let mut s = labels.join(",");
+    s.push('\n');
+    for r in rows {
+        s.push_str(&r.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","));
+        s.push('\n');
+    }
+    s
+}
+
+/// `iterations.csv`: the solver's iteration log, one line per reported iteration.
+pub fn iterations_csv(log: &[Iteration]) -> String {
+    let mut s = String::from("iter,restoration,objective,inf_pr,inf_du,mu,d_norm,regularization,alpha_pr,alpha_du,ls_trials,elapsed_s\n");
+    for it in log {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            it.iter,
+            it.restoration as u8,
+            it.objective,
+            it.inf_pr,
+            it.inf_du,
+            it.mu,
+            it.d_norm,
+            it.regularization,
+            it.alpha_pr,
+            it.alpha_du,
+            it.ls_trials,
+            it.elapsed_s
+        ));
+    }
+    s
+}
+
+pub fn write(path: &Path, text: &str) -> Result<(), String> {
+    std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// Write the run's files into `dir` (created if missing), then `extra` (name, contents), then
+/// `summary.json` listing them all. Returns the summary.
+pub fn write_run(dir: &Path, study: &LoadedStudy, r: &RunResult, case: Option<&str>, extra: &[(&str, String)]) -> Result<Summary, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the output folder {}: {e}", dir.display()))?;
+    let mut names: Vec<&str> = vec!["states.sto", "controls.sto", "outputs.csv", "iterations.csv"];
+    names.extend(extra.iter().map(|(n, _)| *n));
+    names.push("summary.json");
+    let files: Vec<(String, PathBuf)> = names.iter().map(|f| (f.to_string(), dir.join(f))).collect();
+    let traj = &r.solution.trajectory;
+    cadence_osim::write_storage(&storage_table("states", &traj.time, &traj.state_names, &traj.states), &files[0].1).map_err(|e| e.to_string())?;
+    cadence_osim::write_storage(&storage_table("controls", &traj.time, &traj.control_names, &traj.controls), &files[1].1).map_err(|e| e.to_string())?;
+    write(&files[2].1, &csv(&r.outputs.labels, &r.outputs.rows))?;
+    write(&files[3].1, &iterations_csv(&r.log))?;
+    for (k, (_, text)) in extra.iter().enumerate() {
+        write(&files[4 + k].1, text)?;
+    }
+    let summary = summary(study, r, case, &files);
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| format!("cannot encode summary.json: {e}"))?;
+    write(&files[files.len() - 1].1, &(json + "\n"))?;
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cadence_nlp::Status;
+
+    #[test]
+    fn effort_and_tracking_terms_are_grouped() {
+        let t = vec![("effort a".to_string(), 1.0), ("tracking x".to_string(), 0.5), ("effort b".to_string(), 2.0), ("other".to_string(), 4.0)];
+        let g = group_terms(&t);
+        assert_eq!(g, vec![("effort".to_string(), 3.0, 2), ("tracking".to_string(), 0.5, 1), ("other".to_string(), 4.0, 1)]);
+    }
+
+    #[test]
+    fn status_names_drop_payloads() {
+        assert_eq!(status_name(&Status::Optimal), "Optimal");
+        assert_eq!(status_name(&Status::EvaluationError("bad".into())), "EvaluationError");
+    }
+}
