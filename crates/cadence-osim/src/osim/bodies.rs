@@ -1,7 +1,7 @@
 //! Bodies: mass, centre of mass and inertia about the centre of mass, in the body frame.
 
 use super::report::{Note, Report};
-use super::xml::{set_objects, Xml, N};
+use super::xml::{set_objects, Names, Xml, N};
 use super::{six_significant_digits, Dialect, ReadOptions};
 use crate::error::Error;
 use cadence_model::multibody::Body;
@@ -21,6 +21,7 @@ pub fn read_bodies<'b, 'i>(
 ) -> Result<Vec<BodySpec<'b, 'i>>, Error> {
     let Some(set) = Xml::child(model, "BodySet") else { return Ok(vec![]) };
     let mut out: Vec<BodySpec> = vec![];
+    let mut names = Names::new("body");
     for node in set_objects(set) {
         if node.tag_name().name() != "Body" {
             return Err(x.err(node, "expected a <Body> in the BodySet"));
@@ -29,9 +30,7 @@ pub fn read_bodies<'b, 'i>(
         if dialect == Dialect::V3 && name == "ground" {
             continue;
         }
-        if let Some(prev) = out.iter().find(|b| b.body.name == name) {
-            return Err(x.err(node, format!("body '{name}' is defined twice (first at line {})", x.line(prev.node))));
-        }
+        names.claim(x, node, name)?;
         // OpenSim leaves a missing mass NaN and refuses the model, so it is required here too.
         let mass = x.scalar(node, "mass", None)?;
         if mass < 0.0 {

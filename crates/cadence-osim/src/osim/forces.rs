@@ -16,7 +16,7 @@ use super::functions::parse_function;
 use super::joints::MotionType;
 use super::paths::{read_path, PathContext};
 use super::report::{Note, Report};
-use super::xml::{set_objects, Xml, N};
+use super::xml::{set_objects, Names, Xml, N};
 use super::Dialect;
 use crate::error::Error;
 use cadence_model::force::{
@@ -314,12 +314,12 @@ const MUSCLE_TYPES: [&str; 3] = ["Millard2012EquilibriumMuscle", "Thelen2003Musc
 pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType], report: &mut Report) -> Result<Forces, Error> {
     let x = ctx.x;
     let mut out = Forces::default();
+    // Muscles and other forces share one namespace (OpenSim's ForceSet).
+    let mut names = Names::new("force");
     for node in Xml::child(ctx.model, "ForceSet").into_iter().flat_map(set_objects) {
         let tag = node.tag_name().name();
         let name = x.name(node)?.to_string();
-        if out.muscles.iter().any(|m| m.name == name) || out.forces.iter().any(|f| f.element.name() == name) {
-            return Err(x.err(node, format!("a force named '{name}' is defined twice")));
-        }
+        names.claim(x, node, &name)?;
         let applies_force = match ctx.dialect {
             Dialect::V3 => !x.boolean(node, "isDisabled", false)?,
             Dialect::V4 => x.boolean(node, "appliesForce", true)? && !x.boolean(node, "isDisabled", false)?,

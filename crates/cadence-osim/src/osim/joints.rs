@@ -15,7 +15,7 @@
 use super::frames::{BodyRef, FrameRef, Frames};
 use super::functions::function_property;
 use super::report::{Note, Report};
-use super::xml::{set_objects, Xml, N};
+use super::xml::{set_objects, Names, Xml, N};
 use super::{six_significant_digits, Dialect, ReadOptions};
 use crate::error::Error;
 use cadence_model::function::Function1;
@@ -66,6 +66,7 @@ pub fn read_joints<'b, 'i>(
     report: &mut Report,
 ) -> Result<Vec<JointSpec<'b, 'i>>, Error> {
     let mut out = vec![];
+    let mut names = JointNames { joints: Names::new("joint"), coordinates: Names::new("coordinate") };
     match dialect {
         Dialect::V4 => {
             let frames = Frames { model };
@@ -73,7 +74,7 @@ pub fn read_joints<'b, 'i>(
                 let parent = frames.socket(x, node, "socket_parent_frame", report)?;
                 let child = frames.socket(x, node, "socket_child_frame", report)?;
                 let coords = Xml::child(node, "coordinates").into_iter().flat_map(Xml::elements).collect();
-                out.push(build_joint(x, node, parent, child, coords, report)?);
+                out.push(build_joint(x, node, parent, child, coords, &mut names, report)?);
             }
         }
         Dialect::V3 => {
@@ -103,7 +104,7 @@ pub fn read_joints<'b, 'i>(
                 };
                 let child = FrameRef { body: BodyRef::Named(child_name.to_string()), offset: placement("location", "orientation")? };
                 let coords = Xml::child(node, "CoordinateSet").into_iter().flat_map(set_objects).collect();
-                out.push(build_joint(x, node, parent, child, coords, report)?);
+                out.push(build_joint(x, node, parent, child, coords, &mut names, report)?);
             }
         }
     }
@@ -138,15 +139,23 @@ fn standard_joint(tag: &str) -> Option<StandardJoint> {
     })
 }
 
+/// Joint and coordinate names are unique in a model.
+struct JointNames {
+    joints: Names,
+    coordinates: Names,
+}
+
 fn build_joint<'b, 'i>(
     x: &Xml,
     node: N<'b, 'i>,
     parent: FrameRef,
     child: FrameRef,
     coord_nodes: Vec<N<'b, 'i>>,
+    names: &mut JointNames,
     report: &mut Report,
 ) -> Result<JointSpec<'b, 'i>, Error> {
     let name = x.name(node)?.to_string();
+    names.joints.claim(x, node, &name)?;
     let tag = node.tag_name().name().to_string();
     if x.boolean(node, "reverse", false)? {
         return Err(x.err(node, "reversed joints (<reverse>true</reverse>) are not supported"));
@@ -156,11 +165,9 @@ fn build_joint<'b, 'i>(
         if c.tag_name().name() != "Coordinate" {
             return Err(x.err(c, "expected a <Coordinate>"));
         }
-        if let Some(prev) = coords.iter().find(|p: &&CoordSpec| Some(p.coordinate.name.as_str()) == c.attribute("name")) {
-            let first = prev.node.map_or(0, |n| x.line(n));
-            return Err(x.err(c, format!("coordinate listed twice in this joint (first at line {first})")));
-        }
-        coords.push(read_coordinate(x, c, report)?);
+        let coord = read_coordinate(x, c, report)?;
+        names.coordinates.claim(x, c, &coord.coordinate.name)?;
+        coords.push(coord);
     }
     let mut spec = JointSpec { node, name, opensim_type: tag.clone(), kind: JointKind::Custom, parent, child, coords, axes: vec![] };
     if let Some((kind, chain, motions)) = standard_joint(&tag) {
@@ -172,6 +179,7 @@ fn build_joint<'b, 'i>(
         for i in spec.coords.len()..motions.len() {
             let cname = format!("{}_coord_{i}", spec.name);
             warn(report, x, node, format!("coordinate {i} is not listed; created '{cname}' as OpenSim does"));
+            names.coordinates.claim(x, node, &cname)?;
             spec.coords.push(created_coordinate(&cname));
         }
         for (c, m) in spec.coords.iter_mut().zip(motions) {
@@ -192,7 +200,7 @@ fn build_joint<'b, 'i>(
             ),
         ));
     }
-    custom_joint(x, &mut spec, report)?;
+    custom_joint(x, &mut spec, &mut names.coordinates, report)?;
     Ok(spec)
 }
 
@@ -265,7 +273,7 @@ fn read_coordinate<'b, 'i>(x: &Xml, c: N<'b, 'i>, report: &mut Report) -> Result
 const AXIS_NAMES: [&str; 6] = ["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"];
 const DEFAULT_AXES: [[f64; 3]; 6] = [X, Y, Z, X, Y, Z];
 
-fn custom_joint(x: &Xml, spec: &mut JointSpec, report: &mut Report) -> Result<(), Error> {
+fn custom_joint(x: &Xml, spec: &mut JointSpec, coordinate_names: &mut Names, report: &mut Report) -> Result<(), Error> {
     let node = spec.node;
     let st = x.required(node, "SpatialTransform")?;
     let mut slots: [Option<N>; 6] = [None; 6];
@@ -307,6 +315,7 @@ fn custom_joint(x: &Xml, spec: &mut JointSpec, report: &mut Report) -> Result<()
                     Some(i) => i,
                     None => {
                         warn(report, x, ta, format!("coordinate '{cn}' is not listed in the joint; created it as OpenSim does"));
+                        coordinate_names.claim(x, ta, cn)?;
                         spec.coords.push(created_coordinate(cn));
                         spec.coords.len() - 1
                     }

@@ -107,9 +107,13 @@ pub fn read_osim(path: impl AsRef<Path>, options: &ReadOptions) -> Result<OsimMo
     parse_osim(&text, path, options)
 }
 
+/// The `Version` attributes of `<OpenSimDocument>` the reader accepts: OpenSim 3.x and 4.x.
+pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 30000..=49999;
+
 /// Read model text; `path` names the file in errors and in [`OsimModel::file`].
 pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<OsimModel, Error> {
     let x = Xml::new(path, text);
+    xml::check_depth(text).map_err(|(pos, m)| Error::at_line(path, x.line_at(pos), m))?;
     let opts = roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() };
     let doc = roxmltree::Document::parse_with_options(text, opts)
         .map_err(|e| Error::new(path, Some(e.pos().row as usize), None, format!("not well-formed XML: {e}")))?;
@@ -122,12 +126,21 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
         .trim()
         .parse()
         .map_err(|_| x.err(root, format!("Version must be an integer such as 30000 or 40000, found '{version_text}'")))?;
-    let dialect = match version {
-        v if v >= 40000 => Dialect::V4,
-        v if v >= 30000 => Dialect::V3,
-        v => return Err(x.err(root, format!("Version {v}: files older than OpenSim 3.0 (30000) are not supported"))),
-    };
+    if !SUPPORTED_VERSIONS.contains(&version) {
+        let age = if version < *SUPPORTED_VERSIONS.start() { "older than OpenSim 3.0" } else { "newer than OpenSim 4.x" };
+        return Err(x.err(
+            root,
+            format!(
+                "Version=\"{version}\" is {age}: supported are OpenSim 3.x and 4.x files, Version {} to {} \
+                 (30000 for OpenSim 3.x, 305xx for 4.0 prereleases, 40000 and up for 4.x)",
+                SUPPORTED_VERSIONS.start(),
+                SUPPORTED_VERSIONS.end()
+            ),
+        ));
+    }
     let model = x.required(root, "Model")?;
+    // 305xx are OpenSim 4.0 prereleases: from 30505 on, joints are in a JointSet as in 4.x.
+    let dialect = if version >= 40000 || (version >= 30500 && Xml::child(model, "JointSet").is_some()) { Dialect::V4 } else { Dialect::V3 };
     let mut report = Report::default();
     let gravity = x.fixed(model, "gravity", Some([0.0, -9.80665, 0.0]))?;
     let bodies = bodies::read_bodies(&x, model, dialect, options, &mut report)?;

@@ -23,7 +23,7 @@ use super::Dialect;
 use crate::error::Error;
 use cadence_model::function::Function1;
 use cadence_model::multibody::{Multibody, GROUND};
-use cadence_model::path::{GeometryPath, PathPoint, PathWrap};
+use cadence_model::path::{GeometryPath, PathPoint, PathWrap, PointKind};
 use cadence_model::spatial::Transform;
 use cadence_model::wrap::{Quadrant, WrapAlgorithm, WrapMethod, WrapObject, WrapShape};
 use std::collections::HashMap;
@@ -221,13 +221,15 @@ pub fn read_path<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, owner: N<'b, 'i>, report
     let x = ctx.x;
     let gp = x.required(owner, "GeometryPath")?;
     let set = x.required(gp, "PathPointSet")?;
+    let nodes: Vec<N> = set_objects(set).collect();
     let mut points = vec![];
-    for p in set_objects(set) {
-        points.push(read_point(ctx, p, report)?);
+    for p in &nodes {
+        points.push(read_point(ctx, *p, report)?);
     }
     if points.len() < 2 {
         return Err(x.err_in(owner, set, format!("a path needs at least 2 points, found {}", points.len())));
     }
+    note_coincident_points(ctx, owner, &nodes, &points, report);
     let mut wraps = vec![];
     for w in Xml::child(gp, "PathWrapSet").into_iter().flat_map(set_objects) {
         if w.tag_name().name() != "PathWrap" {
@@ -291,6 +293,39 @@ pub fn read_path<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, owner: N<'b, 'i>, report
         wraps.push(PathWrap { object, method, range });
     }
     Ok(GeometryPath { points, wraps, wrap_algorithm: ctx.algorithm })
+}
+
+/// Points closer than this (m) are taken as coincident.
+const COINCIDENT: f64 = 1e-9;
+
+/// Consecutive points fixed at the same place of the same body make a segment of zero length,
+/// whose direction is undefined: the path's force directions, and the muscle forces computed
+/// from its length, are then not usable (a tendon force of -6.2e9 N in one file). OpenSim reads
+/// such paths, so it is a warning. Moving points depend on the pose and are not checked.
+fn note_coincident_points(ctx: &PathContext, owner: N, nodes: &[N], points: &[PathPoint], report: &mut Report) {
+    let x = ctx.x;
+    let located = |p: &PathPoint| !matches!(p.kind, PointKind::Moving { .. });
+    for k in 1..points.len() {
+        let (a, b) = (&points[k - 1], &points[k]);
+        let gap = (0..3).map(|i| (a.location[i] - b.location[i]).powi(2)).sum::<f64>().sqrt();
+        if a.body != b.body || !located(a) || !located(b) || gap > COINCIDENT {
+            continue;
+        }
+        let point = |n: N| format!("'{}' (line {})", n.attribute("name").unwrap_or(""), x.line(n));
+        report.warnings.push(Note {
+            element: owner.tag_name().name().to_string(),
+            name: owner.attribute("name").unwrap_or("").to_string(),
+            line: x.line(nodes[k]),
+            note: format!(
+                "path points {} and {} coincide (at {:?} on body '{}'): the segment between them has zero length and no direction, \
+                 so path forces and muscle forces are not usable; move or remove one of them",
+                point(nodes[k - 1]),
+                point(nodes[k]),
+                b.location,
+                ctx.mb.bodies[b.body].name
+            ),
+        });
+    }
 }
 
 fn read_point<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, p: N<'b, 'i>, report: &mut Report) -> Result<PathPoint, Error> {

@@ -2,6 +2,7 @@
 
 use crate::error::Error;
 use roxmltree::Node;
+use std::collections::HashMap;
 use std::path::Path;
 
 pub type N<'a, 'i> = Node<'a, 'i>;
@@ -21,7 +22,11 @@ impl<'a> Xml<'a> {
 
     /// 1-based line of the node's start tag.
     pub fn line(&self, node: N) -> usize {
-        let pos = node.range().start;
+        self.line_at(node.range().start)
+    }
+
+    /// 1-based line of a byte offset in the text.
+    pub fn line_at(&self, pos: usize) -> usize {
         self.line_starts.partition_point(|&s| s <= pos)
     }
 
@@ -110,6 +115,128 @@ impl<'a> Xml<'a> {
             _ => Err(self.err(node, "missing name attribute")),
         }
     }
+}
+
+/// The names used so far in one namespace of the model (bodies, joints, coordinates, forces),
+/// with the line of each one's definition, so that a second definition is refused naming both.
+pub struct Names {
+    what: &'static str,
+    seen: HashMap<String, usize>,
+}
+
+impl Names {
+    pub fn new(what: &'static str) -> Self {
+        Names { what, seen: HashMap::new() }
+    }
+
+    /// Record `name`, defined by `node`; an error at `node` if it was defined before.
+    pub fn claim(&mut self, x: &Xml, node: N, name: &str) -> Result<(), Error> {
+        let line = x.line(node);
+        match self.seen.insert(name.to_string(), line) {
+            None => Ok(()),
+            Some(first) => {
+                self.seen.insert(name.to_string(), first);
+                Err(x.err(node, format!("{} '{name}' is defined twice: at line {first} and again at line {line}; names must be unique", self.what)))
+            }
+        }
+    }
+}
+
+/// Deepest element nesting accepted. roxmltree parses nested elements recursively, so a file
+/// nested thousands of levels deep (or one that opens elements and never closes them) would
+/// overflow the stack; OpenSim's own files nest fewer than 20 levels.
+pub const MAX_DEPTH: usize = 256;
+
+/// Where `text` nests elements deeper than [`MAX_DEPTH`]: the byte offset of the offending start
+/// tag (or entity declaration) and the message. Run before roxmltree, which checks the rest.
+///
+/// Comments, CDATA, processing instructions and quoted attribute values are skipped. Elements in
+/// DTD entity values count too: roxmltree expands references up to 10 deep, so the document's
+/// depth plus 11 times the deepest entity value must stay within the limit.
+pub fn check_depth(text: &str) -> Result<(), (usize, String)> {
+    let b = text.as_bytes();
+    let (deepest, entity) = scan_depth(b, true)?;
+    if let Some((pos, d)) = entity {
+        if deepest + 11 * d > MAX_DEPTH {
+            return Err((
+                pos,
+                format!(
+                    "a DTD entity value nests elements {d} deep; expanded (references nest up to 10 deep) inside the document's \
+                     {deepest} levels, that could exceed the {MAX_DEPTH} levels accepted"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The deepest element nesting in `b` and, when `doctype` is allowed, the position and depth of
+/// the deepest entity value; an error once a start tag goes past [`MAX_DEPTH`].
+fn scan_depth(b: &[u8], doctype: bool) -> Result<(usize, Option<(usize, usize)>), (usize, String)> {
+    let find = |from: usize, pat: &[u8]| b.get(from..).and_then(|r| r.windows(pat.len()).position(|w| w == pat)).map(|i| from + i);
+    let (mut depth, mut deepest) = (0usize, 0usize);
+    let mut entity: Option<(usize, usize)> = None;
+    let mut i = 0;
+    while let Some(s) = b.get(i..).and_then(|r| r.iter().position(|&c| c == b'<')).map(|k| i + k) {
+        let rest = &b[s..];
+        let skip_to = |pat: &[u8], from: usize| find(from, pat).map_or(b.len(), |e| e + pat.len());
+        if rest.starts_with(b"<!--") {
+            i = skip_to(b"-->", s + 4);
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = skip_to(b"]]>", s + 9);
+        } else if rest.starts_with(b"<?") {
+            i = skip_to(b"?>", s + 2);
+        } else if rest.starts_with(b"<!") {
+            // DOCTYPE (and, inside entity values, anything else starting with `<!`): up to the
+            // '>' outside quotes and the internal subset's brackets.
+            let (mut k, mut brackets) = (s + 2, 0usize);
+            while k < b.len() {
+                match b[k] {
+                    q @ (b'"' | b'\'') => {
+                        let end = b[k + 1..].iter().position(|&c| c == q).map_or(b.len(), |e| k + 1 + e);
+                        if doctype {
+                            let (d, _) = scan_depth(&b[k + 1..end], false).map_err(|(p, m)| (k + 1 + p, m))?;
+                            if d > entity.map_or(0, |(_, e)| e) {
+                                entity = Some((k, d));
+                            }
+                        }
+                        k = end;
+                    }
+                    b'[' => brackets += 1,
+                    b']' => brackets = brackets.saturating_sub(1),
+                    b'>' if brackets == 0 => break,
+                    _ => {}
+                }
+                k += 1;
+            }
+            i = k + 1;
+        } else {
+            // A start or end tag: up to the '>' outside quoted attribute values.
+            let mut k = s + 1;
+            while k < b.len() && b[k] != b'>' {
+                if let q @ (b'"' | b'\'') = b[k] {
+                    k = b[k + 1..].iter().position(|&c| c == q).map_or(b.len(), |e| k + 1 + e);
+                }
+                k += 1;
+            }
+            if rest.get(1) == Some(&b'/') {
+                depth = depth.saturating_sub(1);
+            } else if !(k < b.len() && b[k - 1] == b'/') {
+                depth += 1;
+                deepest = deepest.max(depth);
+                if depth > MAX_DEPTH {
+                    let name_len = rest[1..].iter().position(|c| c.is_ascii_whitespace() || matches!(c, b'>' | b'/')).unwrap_or(rest.len() - 1);
+                    let name = String::from_utf8_lossy(&rest[1..1 + name_len]);
+                    return Err((
+                        s,
+                        format!("elements nest deeper than {MAX_DEPTH} levels (<{name}> opens level {depth}); expected at most {MAX_DEPTH} (an element left unclosed?)"),
+                    ));
+                }
+            }
+            i = k + 1;
+        }
+    }
+    Ok((deepest, entity))
 }
 
 /// Objects of an OpenSim `Set` element (`<XSet><objects>...</objects></XSet>`).
