@@ -8,6 +8,12 @@
 //!   `version=3`, `OpenSimVersion`), no name line, no row or column count.
 //!
 //! The writer emits a version-1 header plus `DataType=double`, which both OpenSim 3.3 and 4.x read.
+//!
+//! Checked on reading: every row has one value per column label, labels are unique, and time is
+//! finite and increases strictly. NaN (and infinite) data values are read as they are: OpenSim
+//! writes them (a MocoTrajectory file holds its parameters in the first row and NaN in the
+//! others; missing marker or force data are NaN), so the caller decides whether a column may
+//! hold them.
 
 use crate::error::{Error, Result};
 use std::path::Path;
@@ -181,8 +187,12 @@ pub fn parse_storage(text: &str, path: &Path) -> Result<Table> {
         }
     }
     for (j, l) in labels.iter().enumerate() {
-        if labels[..j].contains(l) {
-            return Err(Error::at_line(path, label_line, format!("column label '{l}' appears twice")));
+        if let Some(first) = labels[..j].iter().position(|p| p == l) {
+            return Err(Error::at_line(
+                path,
+                label_line,
+                format!("column label '{l}' appears twice (columns {} and {}); labels must be unique", first + 1, j + 1),
+            ));
         }
     }
     table.time_label = labels.remove(0);
@@ -190,6 +200,8 @@ pub fn parse_storage(text: &str, path: &Path) -> Result<Table> {
     table.labels = labels;
     let width = table.labels.len() + 1;
     let mut values = Vec::with_capacity(width);
+    // Time and line of the previous row.
+    let mut previous: Option<(f64, usize)> = None;
     for (ln, line) in lines {
         if line.trim().is_empty() {
             continue;
@@ -203,8 +215,23 @@ pub fn parse_storage(text: &str, path: &Path) -> Result<Table> {
             values.push(v);
         }
         if values.len() != width {
-            return Err(Error::at_line(path, ln, format!("expected {width} values (one per column label), found {}", values.len())));
+            return Err(Error::at_line(
+                path,
+                ln,
+                format!("expected {width} values (one per column label on line {label_line}), found {}", values.len()),
+            ));
         }
+        let t = values[0];
+        let time_error = |m: String| Error::new(path, Some(ln), Some(format!("column '{}'", table.time_label)), m);
+        if !t.is_finite() {
+            return Err(time_error(format!("time must be a finite number, found {t}")));
+        }
+        if let Some((prev, prev_ln)) = previous {
+            if t <= prev {
+                return Err(time_error(format!("time {t} does not come after {prev} (line {prev_ln}): time must increase strictly")));
+            }
+        }
+        previous = Some((t, ln));
         table.push_row(values[0], &values[1..]).expect("row width was checked");
     }
     if let Some((n, ln)) = n_rows {

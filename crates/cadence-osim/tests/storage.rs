@@ -66,3 +66,44 @@ fn truncated_shared_file_names_the_problem() {
     assert!(msg.contains("N31_Equal_Optimal_Controls.sto:"), "{msg}");
     assert!(msg.contains("expected 19 values") || msg.contains("nRows=31"), "{msg}");
 }
+
+fn bad(text: &str) -> cadence_osim::Error {
+    parse_storage(text, std::path::Path::new("bad.sto")).unwrap_err()
+}
+
+#[test]
+fn wrong_field_counts_and_repeated_labels_name_file_and_line() {
+    let header = "states\nversion=1\ninDegrees=no\nendheader\ntime\tq\tu\n";
+    for row in ["0.1\t1", "0.1\t1\t2\t3"] {
+        let e = bad(&format!("{header}0\t1\t2\n{row}\n"));
+        assert_eq!((e.file.to_str(), e.line), (Some("bad.sto"), Some(7)), "{e}");
+        let found = row.split('\t').count();
+        assert_eq!(e.to_string(), format!("bad.sto:7: expected 3 values (one per column label on line 5), found {found}"));
+    }
+    let e = bad("states\nendheader\ntime\tq\tu\tq\n0\t1\t2\t3\n");
+    assert_eq!(e.to_string(), "bad.sto:3: column label 'q' appears twice (columns 2 and 4); labels must be unique");
+}
+
+#[test]
+fn time_must_increase_strictly() {
+    let header = "states\nendheader\ntime\tq\n";
+    let e = bad(&format!("{header}0\t1\n0.1\t2\n0.1\t3\n"));
+    assert_eq!(e.to_string(), "bad.sto:6: column 'time': time 0.1 does not come after 0.1 (line 5): time must increase strictly");
+    let e = bad(&format!("{header}0\t1\n0.2\t2\n\n0.1\t3\n"));
+    assert_eq!(e.to_string(), "bad.sto:7: column 'time': time 0.1 does not come after 0.2 (line 5): time must increase strictly");
+    let e = bad(&format!("{header}0\t1\nNaN\t2\n"));
+    assert_eq!(e.to_string(), "bad.sto:5: column 'time': time must be a finite number, found NaN");
+}
+
+/// NaN data values are read, not refused: OpenSim writes them (a MocoTrajectory file has its
+/// parameters in the first row and NaN in the others).
+#[test]
+fn nan_data_values_are_kept_and_in_degrees_is_exposed() {
+    let text = "inDegrees=yes\nnum_parameters=1\nDataType=double\nversion=3\nendheader\ntime\t/jointset/j/q/value\tmass\n0\t10\t2.5\n0.1\t20\tNaN\n";
+    let t = parse_storage(text, std::path::Path::new("solution.sto")).unwrap();
+    assert!(t.in_degrees);
+    assert_eq!(t.column("mass").unwrap()[0], 2.5);
+    assert!(t.column("mass").unwrap()[1].is_nan());
+    let t = parse_storage(&text.replace("inDegrees=yes", "inDegrees=no"), std::path::Path::new("solution.sto")).unwrap();
+    assert!(!t.in_degrees);
+}
