@@ -277,7 +277,8 @@ fn results_table(base: &LoadedStudy, cases: &[(String, LoadedStudy)], summaries:
                 row.extend([s.status.clone(), s.iterations.to_string(), format!("{:.6}", s.objective)]);
                 row.extend(groups.iter().map(|g| s.term_groups.get(g).map(|v| format!("{v:.6}")).unwrap_or_default()));
                 row.extend([
-                    s.all_within_one_sd.to_string(),
+                    // Empty when the case tracks nothing.
+                    if s.tracking.is_empty() { String::new() } else { s.all_within_one_sd.to_string() },
                     format!("{:.3}", s.average_power_w),
                     format!("{:.3}", s.average_cadence_rpm),
                     format!("{:.3}", s.solve_time_s),

@@ -276,3 +276,59 @@ fn bench_reports_both_mesh_sizes_as_json() {
     let t = &cases[1]["best"]["timing"];
     assert!(t["solver_s"].as_f64().unwrap() >= 0.0 && t["hessian_s"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn options_that_do_not_apply_to_the_model_source_are_refused() {
+    assert_rejected(
+        "rider_key_on_osim",
+        "[model]\nkind = \"osim\"\nfile = \"m.osim\"\nsaddle_height_m = 0.7\n",
+        &["model.saddle_height_m applies to the built-in bicycle rider"],
+    );
+    assert_rejected("osim_key_on_rider", "[model]\nwrap = \"opensim\"\n", &["model.wrap applies to OpenSim models"]);
+    assert_rejected(
+        "kinematic_guess_with_files",
+        "[task.guess]\nstates = \"s.sto\"\ncontrols = \"c.sto\"\n",
+        &["key `task.guess.states`", "a kinematic guess reads no files"],
+    );
+    assert_rejected("accelerations_without_explicit", "[task]\naccelerations = \"solved\"\n", &["key `task.accelerations`", "explicit"]);
+    assert_rejected("cadence_and_duration", "[task]\ncadence_rpm = 90\nduration_s = 0.6\n", &["not both"]);
+    assert_rejected("one_overlay_file", "[report]\noverlay_states = \"a.sto\"\n", &["key `report.overlay_controls`"]);
+    assert_rejected(
+        "repeated_case_name",
+        "[[sweep.cases]]\nname = \"a\"\n[[sweep.cases]]\nname = \"a\"\n",
+        &["two sweep cases are named 'a'"],
+    );
+}
+
+/// `cadence sweep` on a built-in-rider study: one folder per case, results.csv with the swept
+/// key as a column, and each case's cadence as it set it.
+#[test]
+fn sweep_runs_the_cases_of_a_built_in_rider_study() {
+    let dir = scratch("rider_sweep");
+    let study = dir.join("sweep.toml");
+    let text = "[task]\naverage_power_w = 100\n[task.load]\nkind = \"isokinetic\"\n[mesh]\nnodes = 9\n[solver]\nmax_iter = 300\n\
+                [[sweep.cases]]\nname = \"c80\"\nset = { \"task.cadence_rpm\" = 80.0 }\n\
+                [[sweep.cases]]\nname = \"c90\"\nset = { \"task.cadence_rpm\" = 90.0 }\n";
+    std::fs::write(&study, text).unwrap();
+    let out_dir = dir.join("out");
+    let out = cadence(&["sweep", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
+    let csv = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    let col = |name: &str| rows[0].iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}: {csv}"));
+    for (row, rpm) in rows[1..].iter().zip([80.0, 90.0]) {
+        assert_eq!(row[col("status")], "Optimal", "{csv}");
+        assert_eq!(row[col("task.cadence_rpm")].parse::<f64>().unwrap(), rpm);
+        assert!((row[col("average_cadence_rpm")].parse::<f64>().unwrap() - rpm).abs() < 1e-3, "{csv}");
+        assert!((row[col("average_power_w")].parse::<f64>().unwrap() - 100.0).abs() < 1e-2, "{csv}");
+    }
+    // A slower cadence at the same power needs more effort.
+    assert!(rows[1][col("effort_term")].parse::<f64>().unwrap() > rows[2][col("effort_term")].parse::<f64>().unwrap(), "{csv}");
+    for case in ["c80", "c90"] {
+        for f in ["states.sto", "controls.sto", "outputs.csv", "summary.json", "report.html"] {
+            assert!(out_dir.join(case).join(f).is_file(), "{case}/{f} missing");
+        }
+    }
+    assert!(std::fs::read_to_string(out_dir.join("report.html")).unwrap().contains("<table>"));
+}

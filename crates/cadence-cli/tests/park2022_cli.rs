@@ -83,3 +83,26 @@ fn sweep_runs_every_case_and_tabulates_them() {
     assert!(stderr.contains("sweep case 'N16'") && stderr.contains("mesh.nodes.x"), "{stderr}");
     assert!(!dir.join("bad/N11").exists(), "nothing may be solved when a case is bad");
 }
+
+/// Mesh continuation on an OpenSim study: the schedule runs on 11 nodes first, then on 16 from
+/// that solution; summary.json lists both stages.
+#[test]
+fn warm_start_nodes_work_on_an_opensim_study() {
+    let Some(d) = park_data() else { return };
+    let dir = scratch("warm_start");
+    let base = std::fs::read_to_string(repo().join("examples/park2022/moco_formulation.toml")).unwrap();
+    let text = base.replace("[mesh]\n", "[mesh]\nwarm_start_nodes = 11\n").replace("nodes = 31", "nodes = 16");
+    assert!(text.contains("warm_start_nodes = 11") && text.contains("nodes = 16"), "moco_formulation.toml changed shape");
+    let study = dir.join("warm_start.toml");
+    std::fs::write(&study, text).unwrap();
+    let out = dir.join("out");
+    let (code, stdout, stderr) = run(&["run", study.to_str().unwrap(), "--data", d.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let stages = s["stages"].as_array().unwrap();
+    assert_eq!(stages.len(), 2, "{s}");
+    assert_eq!((stages[0]["mesh"].as_str(), stages[0]["nodes"].as_u64()), (Some("warm start"), Some(11)), "{s}");
+    assert_eq!((stages[1]["mesh"].as_str(), stages[1]["nodes"].as_u64()), (Some("full mesh"), Some(16)), "{s}");
+    assert_eq!(s["success"], true);
+    assert_eq!(s["iterations"].as_u64(), stages[1]["iterations"].as_u64());
+}

@@ -28,7 +28,9 @@ fn park_data() -> Option<PathBuf> {
 /// objective with W1 = W2 = 1), started from his published N31 optimum.
 fn park_problem(d: &Path, wrap: WrapChoice, exact_activation: bool, accelerations: Accelerations) -> CyclingProblem {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/park2022/tracking.toml");
-    let mut study = cadence_studies::study::load(&file, Some(d)).unwrap().study;
+    // The study's IPOPT stages are not used here (and need a build with IPOPT).
+    let text = std::fs::read_to_string(&file).unwrap().replace("backend = \"ipopt\"", "backend = \"ripopt\"");
+    let mut study = cadence_studies::study::parse(&text, &file, Some(d)).unwrap().study;
     let ModelSource::Osim(f) = &mut study.model.source else { panic!("tracking.toml is an OpenSim study") };
     f.wrap = wrap;
     let Task::Cycling(task) = &mut study.task;

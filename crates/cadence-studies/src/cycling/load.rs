@@ -1,6 +1,7 @@
 //! Crank loads as a study file gives them (`[task.load]`), turned into the model's
 //! [`CrankLoad`].
 
+use super::check_range;
 use cadence_model::crank::CrankLoad;
 use serde::{Deserialize, Serialize};
 
@@ -86,14 +87,6 @@ impl LoadSpec {
         };
         load.validate().map_err(|e| format!("task.load: {e}"))?;
         Ok(load)
-    }
-}
-
-fn check_range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), String> {
-    if v.is_finite() && v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(format!("{key} = {v} is out of range: expected a number in [{lo}, {hi}]"))
     }
 }
 

@@ -150,7 +150,8 @@ impl Default for CyclingTask {
     }
 }
 
-fn check_range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), String> {
+/// `key = v` within `[lo, hi]`, or the message that says so.
+pub(crate) fn check_range(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), String> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {

@@ -33,32 +33,25 @@ pub fn group_terms(terms: &[(String, f64)]) -> Vec<(String, f64, usize)> {
     groups
 }
 
+/// A solve's timing split as summary.json writes it: the solver's own fields plus their sum.
 #[derive(Clone, Debug, Serialize)]
 pub struct TimingJson {
-    pub total_s: f64,
+    #[serde(flatten)]
+    pub split: Timing,
+    /// Time spent in function and derivative evaluation.
     pub evaluation_s: f64,
-    pub objective_s: f64,
-    pub gradient_s: f64,
-    pub constraints_s: f64,
-    pub jacobian_s: f64,
-    pub hessian_s: f64,
-    pub setup_s: f64,
-    pub solver_s: f64,
+}
+
+impl std::ops::Deref for TimingJson {
+    type Target = Timing;
+    fn deref(&self) -> &Timing {
+        &self.split
+    }
 }
 
 impl From<&Timing> for TimingJson {
     fn from(t: &Timing) -> Self {
-        TimingJson {
-            total_s: t.total_s,
-            evaluation_s: t.evaluation_s(),
-            objective_s: t.objective_s,
-            gradient_s: t.gradient_s,
-            constraints_s: t.constraints_s,
-            jacobian_s: t.jacobian_s,
-            hessian_s: t.hessian_s,
-            setup_s: t.setup_s,
-            solver_s: t.solver_s,
-        }
+        TimingJson { split: t.clone(), evaluation_s: t.evaluation_s() }
     }
 }
 
