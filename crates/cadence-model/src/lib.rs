@@ -2,7 +2,6 @@
 //! over the scalar type ([`scalar::Real`]) so that every derivative the optimiser sees is exact.
 
 pub mod activation;
-pub mod ad;
 pub mod constraint;
 pub mod crank;
 pub mod force;
@@ -12,8 +11,8 @@ pub mod model;
 pub mod multibody;
 pub mod muscle;
 pub mod path;
-pub mod scalar;
 pub mod spatial;
 pub mod wrap;
 
-pub use scalar::{Dual, HyperDual, Real};
+pub use cadence_ad::{ad, scalar};
+pub use cadence_ad::{Dual, HyperDual, Real};

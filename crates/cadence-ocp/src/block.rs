@@ -4,7 +4,7 @@
 //! leg's inverse dynamics, one cost integrand at one node). Its dense derivatives are exact and
 //! cheap because it is small; the assembler scatters them into the sparse whole.
 
-use cadence_model::ad::{self, VectorFn};
+use cadence_ad::ad::{self, VectorFn};
 
 /// Object-safe view of a [`VectorFn`], so that blocks of different types share one list.
 pub trait Block: Send + Sync {

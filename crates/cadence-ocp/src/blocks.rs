@@ -1,7 +1,7 @@
 //! General-purpose blocks: identity rates, linear maps, effort integrands.
 
-use cadence_model::ad::VectorFn;
-use cadence_model::Real;
+use cadence_ad::ad::VectorFn;
+use cadence_ad::Real;
 
 /// `out = x` (for example `d q / dt = qdot`).
 pub struct Identity(pub usize);
