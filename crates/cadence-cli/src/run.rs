@@ -55,6 +55,9 @@ impl Observer for Printer {
             let label = if s.solver.len() == 1 { "solver".to_string() } else { format!("stage {}", k + 1) };
             println!("  {label:<10} {line}, {} cores", cores());
         }
+        for w in &s.warnings {
+            println!("  warning    {w}");
+        }
     }
     fn stage_start(&mut self, label: &str) {
         if self.quiet {

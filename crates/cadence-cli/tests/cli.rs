@@ -332,3 +332,14 @@ fn sweep_runs_the_cases_of_a_built_in_rider_study() {
     }
     assert!(std::fs::read_to_string(out_dir.join("report.html")).unwrap().contains("<table>"));
 }
+
+/// Set-ups that cannot be solved are refused before the first iteration.
+#[test]
+fn infeasible_set_ups_are_refused_before_solving() {
+    assert_rejected(
+        "saddle_too_low",
+        "[model]\nsaddle_height_m = 0.3\n[mesh]\nnodes = 9\n",
+        &["hip_flexion_r would reach", "outside its range", "model.saddle_height_m"],
+    );
+    assert_rejected("too_many_revolutions", "[task]\nrevolutions = 5\n[mesh]\nnodes = 9\n", &["task.revolutions = 5", "outside its range"]);
+}

@@ -56,7 +56,11 @@ pub fn initial_guess(cp: &CyclingProblem) -> Result<Trajectory, String> {
     let spec = &cp.task.guess;
     match (spec.kind, &spec.states, &spec.controls) {
         (GuessKind::Kinematic, _, _) => match &cp.rider {
-            Some(layout) => kinematic_guess(&cp.model, layout, &cp.vars, &cp.problem, cp.task.duration(), cp.task.revolutions, cp.task.crank_start_rad),
+            Some(layout) => {
+                let guess = kinematic_guess(&cp.model, layout, &cp.vars, &cp.problem, cp.task.duration(), cp.task.revolutions, cp.task.crank_start_rad)?;
+                check_joint_ranges(cp, &guess)?;
+                Ok(guess)
+            }
             None => Err("task.guess.kind = \"kinematic\" (the default) is built for the built-in bicycle rider: for this model give task.guess.kind = \"file\" with states and controls files".into()),
         },
         (kind, Some(states), Some(controls)) => {
@@ -64,6 +68,33 @@ pub fn initial_guess(cp: &CyclingProblem) -> Result<Trajectory, String> {
         }
         _ => Err("task.guess: a guess from files needs task.guess.states and task.guess.controls".into()),
     }
+}
+
+/// The feet on the pedals must not need a joint far beyond its range anywhere around the crank
+/// (a saddle far too low or too far forward): refused before solving, naming the joint and
+/// where. The guess prescribes the pedal angle, so a few degrees past a limit are the guess's,
+/// not the geometry's (the default set-up's ankle reaches 0.3 deg past its range), and pass.
+fn check_joint_ranges(cp: &CyclingProblem, guess: &Trajectory) -> Result<(), String> {
+    const SLACK: f64 = 10.0 * std::f64::consts::PI / 180.0;
+    let mb = &cp.model.multibody;
+    for (c, coord) in mb.coordinates.iter().enumerate().filter(|(c, _)| *c != cp.crank) {
+        let state = &cp.problem.states[cp.vars.q[c]];
+        for (k, s) in guess.states.iter().enumerate() {
+            let v = s[cp.vars.q[c]];
+            if v < state.lower - SLACK || v > state.upper + SLACK {
+                let crank_deg = s[cp.vars.q[cp.crank]].to_degrees();
+                return Err(format!(
+                    "with the feet on the pedals, {} would reach {:.1} deg at crank angle {:.0} deg (guess point {k}), more than 10 deg outside its range [{:.1}, {:.1}] deg: check model.saddle_height_m, model.saddle_setback_m and model.crank_length_m",
+                    coord.name,
+                    v.to_degrees(),
+                    crank_deg,
+                    state.lower.to_degrees(),
+                    state.upper.to_degrees()
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Leg pose residual for the initial guess: cleat on the spindle, foot at a given angle.

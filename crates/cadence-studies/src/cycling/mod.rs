@@ -252,6 +252,9 @@ pub struct CyclingProblem {
     /// Index of the crank coordinate.
     pub crank: usize,
     pub tracked: Vec<Tracked>,
+    /// What the model source warned about (for example an OpenSim element read only in part),
+    /// for the run's output and summary.json.
+    pub warnings: Vec<String>,
 }
 
 /// Glob match: `*` any run of characters, `?` exactly one.
@@ -271,6 +274,10 @@ fn glob(pattern: &str, name: &str) -> bool {
 pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, String> {
     task.validate()?;
     let LoadedModel { mut model, osim, rider } = loaded;
+    let warnings: Vec<String> = match &osim {
+        Some(o) => o.report.unsupported.iter().map(|n| format!("unsupported: {n}")).chain(o.report.warnings.iter().map(|n| n.to_string())).collect(),
+        None => vec![],
+    };
     let crank = model.multibody.coordinate_index(&task.crank_coordinate).ok_or_else(|| {
         let names: Vec<&str> = model.multibody.coordinates.iter().map(|c| c.name.as_str()).collect();
         format!("task.crank_coordinate: the model has no coordinate '{}' (it has {})", task.crank_coordinate, names.join(", "))
@@ -330,6 +337,19 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
         problem.states[vars.qd[crank]].upper = 3.0 * omega_mean;
     }
     apply_bounds(&mut problem, &task.bounds)?;
+    // The crank must be able to turn as far as the task asks within its bounds.
+    let crank_state = &problem.states[vars.q[crank]];
+    if c0 < crank_state.lower || c0 + sweep > crank_state.upper {
+        return Err(format!(
+            "task.revolutions = {}: the crank turns from {c0} to {:.4} rad, outside its range [{:.4}, {:.4}] rad ({}): fewer revolutions, another task.crank_start_rad, or [[task.bounds]] for '{}'",
+            task.revolutions,
+            c0 + sweep,
+            crank_state.lower,
+            crank_state.upper,
+            if task.bounds.iter().any(|b| glob(&b.variables, &crank_state.name)) { "task.bounds" } else { "the coordinate's range in the model" },
+            crank_state.name
+        ));
+    }
     apply_defect_scale(&mut problem, &vars, &task.defect_scale);
 
     task.effort.add_to(&mut problem, &model, &vars);
@@ -365,7 +385,7 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
         problem.costs.push(cost);
         tracked.push(Tracked { goal: g.clone(), block: Arc::new(TrackingBlock { model: model.clone(), kind }), inputs, reference });
     }
-    let mut cp = CyclingProblem { model, osim, rider, vars, problem, guess: Trajectory::default(), task: task.clone(), crank, tracked };
+    let mut cp = CyclingProblem { model, osim, rider, vars, problem, guess: Trajectory::default(), task: task.clone(), crank, tracked, warnings };
     cp.guess = guess::initial_guess(&cp)?;
     Ok(cp)
 }

@@ -35,6 +35,8 @@ pub struct Setup {
     pub build_time_s: f64,
     /// One line per solver stage.
     pub solver: Vec<String>,
+    /// What the model source or the task warned about.
+    pub warnings: Vec<String>,
 }
 
 /// One solver run.
@@ -165,6 +167,7 @@ pub fn run(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<RunResult
             .iter()
             .map(|o| format!("{}, {} Hessian, tol {:e}, max_iter {}", backend_name(o), hessian_name(o), o.tol, o.max_iter))
             .collect(),
+        warnings: problem.warnings.clone(),
     });
 
     let mut stages = vec![];
