@@ -1,4 +1,4 @@
-//! `cadence bench`: solve the built-in demo (the settings of examples/pedaling.toml) at the
+//! `cadence bench`: solve the built-in demo (the settings of examples/cycling.toml) at the
 //! requested mesh and at a baseline mesh in the same run, and report where the time goes.
 
 use crate::run;
@@ -14,8 +14,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 /// The demo study, compiled in so that `cadence bench` needs no file.
-pub const DEMO: &str = include_str!("../../../examples/pedaling.toml");
-pub const DEMO_NAME: &str = "examples/pedaling.toml (built in)";
+pub const DEMO: &str = include_str!("../../../examples/cycling.toml");
+pub const DEMO_NAME: &str = "examples/cycling.toml (built in)";
 
 pub fn demo_study() -> Result<LoadedStudy, String> {
     study::parse(DEMO, Path::new(DEMO_NAME), None).map_err(|e| e.to_string())

@@ -31,7 +31,7 @@ Commands:
           iterations.csv, report.html and summary.json into its output folder: --out
           DIR (relative to the working directory) if given, else [output] dir or
           out/<study file stem>, relative to the study file's folder. The study file
-          format is described in docs/study-file.md; examples/pedaling.toml is the demo
+          format is described in docs/study-file.md; examples/cycling.toml is the demo
           (the built-in bicycle rider). A study's paths that start with $data/ are read
           from --data DIR (examples/park2022/tracking.toml: --data
           ../shared/data/park2020).
@@ -40,7 +40,7 @@ Commands:
           cases, their curves overlaid) into <out>. --cases runs only the named cases.
   bench model <file.osim> [--repeat K]
           Time loading an OpenSim model (best and median of K runs, default 20).
-  bench   Solve the built-in demo (the settings of examples/pedaling.toml) at --nodes
+  bench   Solve the built-in demo (the settings of examples/cycling.toml) at --nodes
           (default: the demo's 25) and at --baseline-nodes (default 13; 0 skips it), and
           print solve time, iterations, the split between function/derivative evaluation
           and the solver's linear algebra, per-iteration times and the ratios between

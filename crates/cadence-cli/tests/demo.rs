@@ -8,7 +8,7 @@ fn demo_converges_at_150_w_and_90_rpm() {
     let out_dir = std::env::temp_dir().join(format!("cadence-demo-test-{}", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_cadence"))
         .current_dir(root)
-        .args(["run", "examples/pedaling.toml", "--out"])
+        .args(["run", "examples/cycling.toml", "--out"])
         .arg(&out_dir)
         .output()
         .unwrap();
