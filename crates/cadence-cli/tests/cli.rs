@@ -164,11 +164,11 @@ dir = \"results\"   # relative to the study file's folder
     assert_eq!(out.code, 1, "stdout:\n{}\nstderr:\n{}", out.stdout, out.stderr);
     let dir = path.parent().unwrap().join("results");
 
-    // Header, one progress line per reported iteration, results and paths. (ripopt 0.8 does not
-    // report the final iterate when it stops at max_iter, so 3 or 4 lines: iterations 0..=2 or 0..=3.)
+    // Header, one progress line per iteration 0..=3 (the last one is the iterate the solve
+    // returns, reported after the backend stopped), results and paths.
     assert!(out.stdout.contains("6 nodes, trapezoidal"), "{}", out.stdout);
     let progress: Vec<&str> = out.stdout.lines().filter(|l| l.len() > 5 && l[..5].trim().parse::<usize>().is_ok()).collect();
-    assert!((3..=4).contains(&progress.len()), "{}", out.stdout);
+    assert_eq!(progress.len(), 4, "{}", out.stdout);
     for (i, l) in progress.iter().enumerate() {
         assert_eq!(l[..5].trim().parse::<usize>().unwrap(), i, "{l}");
         assert_eq!(l.split_whitespace().count(), 7, "{l}");

@@ -123,7 +123,38 @@ pub fn solve(nlp: &dyn Nlp, options: &SolverOptions, on_iteration: &mut dyn FnMu
         Backend::Ipopt => return not_run(nlp, options, Status::InvalidOption(NO_IPOPT.into()), start),
     };
     let outcome = Outcome { status: monitor.final_status(out.status.clone()), ..out };
-    finish(outcome, &ev, options.backend, warnings, start)
+    let reported = monitor.max_iter_seen;
+    let solution = finish(outcome, &ev, options.backend, warnings, start);
+    // A backend stopped by its iteration limit took its last step without reporting it (ripopt
+    // reports before each step): report the returned iterate, so that the log and the progress
+    // lines end where the solution does. What only the backend knows (dual infeasibility,
+    // barrier parameter, step sizes) is NaN there.
+    if monitor.stop.is_none() && reported.is_some_and(|r| r < solution.iterations) {
+        monitor.report(Iteration {
+            iter: solution.iterations,
+            restoration: false,
+            objective: solution.objective,
+            inf_pr: primal_infeasibility(&info, &solution.x, &solution.constraints),
+            inf_du: f64::NAN,
+            mu: f64::NAN,
+            d_norm: f64::NAN,
+            regularization: f64::NAN,
+            alpha_pr: f64::NAN,
+            alpha_du: f64::NAN,
+            ls_trials: 0,
+            elapsed_s: 0.0,
+        });
+    }
+    solution
+}
+
+/// Largest violation of a constraint or variable bound at `x` (NaN when `g` could not be
+/// evaluated).
+fn primal_infeasibility(info: &ProblemInfo, x: &[f64], g: &[f64]) -> f64 {
+    let over = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
+    let rows = g.iter().zip(info.g_lower.iter().zip(&info.g_upper)).map(|(&v, (&lo, &hi))| if v.is_nan() { f64::NAN } else { over(v, lo, hi) });
+    let vars = x.iter().zip(info.x_lower.iter().zip(&info.x_upper)).map(|(&v, (&lo, &hi))| over(v, lo, hi));
+    rows.chain(vars).fold(0.0, |m: f64, v| if v.is_nan() || m.is_nan() { f64::NAN } else { m.max(v) })
 }
 
 /// Assembles the Solution; vectors of unexpected length are fixed (and said so) so that callers
