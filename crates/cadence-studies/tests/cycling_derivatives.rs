@@ -37,6 +37,6 @@ fn pedal_spring_blocks_match_finite_differences() {
     // A softer spring than the default: the finite-difference reference loses digits in
     // proportion to the stiffness (the analytic derivatives do not).
     let params = BikeRiderParams { pedal: PedalConnection::Spring, pedal_spring_stiffness: 2e2, ..Default::default() };
-    let task = CyclingTask { load: Some(LoadSpec::Isokinetic), average_power_w: Some(150.0), ..Default::default() };
+    let task = CyclingTask { load: Some(LoadSpec::Isokinetic {}), average_power_w: Some(150.0), ..Default::default() };
     check(params, task, Scheme::Trapezoidal);
 }

@@ -36,7 +36,7 @@ fn goal(output: &str, reference: PathBuf, weight: f64) -> TrackingGoal {
 }
 
 fn task(tracking: Vec<TrackingGoal>) -> CyclingTask {
-    CyclingTask { load: Some(LoadSpec::Isokinetic), average_power_w: Some(150.0), tracking, ..Default::default() }
+    CyclingTask { load: Some(LoadSpec::Isokinetic {}), average_power_w: Some(150.0), tracking, ..Default::default() }
 }
 
 #[test]
@@ -90,4 +90,24 @@ fn solve_follows_a_pedal_angle_reference() {
     assert!(worst < 3.0, "pedal angle strays {worst} deg from the reference");
     println!("average power {:.2} W", out.average_power_w);
     assert!((out.average_power_w - 150.0).abs() < 1e-3);
+}
+
+/// Malformed references are refused with the file and line: a row with an extra field, a
+/// repeated column name, a crank-angle column longer than one revolution.
+#[test]
+fn malformed_references_are_refused() {
+    let write = |name: &str, text: &str| {
+        let p = std::env::temp_dir().join(format!("cadence-tracking-{}-{name}.csv", std::process::id()));
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let extra = write("extra", "crank_angle_deg,mean,sd\n0,1,1\n180,2,1,7\n360,1,1\n");
+    let e = ReferenceSeries::load(&extra, "crank_angle_deg", "mean", Sd::Column("sd")).unwrap_err();
+    assert!(e.contains("line 3") && e.contains("expected 3 fields") && e.contains("found 4"), "{e}");
+    let twice = write("twice", "crank_angle_deg,mean,mean,sd\n0,1,5,1\n360,1,5,1\n");
+    let e = ReferenceSeries::load(&twice, "crank_angle_deg", "mean", Sd::Column("sd")).unwrap_err();
+    assert!(e.contains("line 1") && e.contains("'mean' appears twice"), "{e}");
+    let long = write("long", "crank_angle_deg,mean,sd\n0,1,1\n3590,1,1\n");
+    let e = cycling::build_rider(&BikeRiderParams::default(), &task(vec![goal("knee_angle_r_deg", long, 1.0)])).err().unwrap();
+    assert!(e.contains("task.tracking[0].reference") && e.contains("spans 3590 deg"), "{e}");
 }

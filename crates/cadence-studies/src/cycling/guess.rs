@@ -285,6 +285,22 @@ pub fn trajectory_from_files(
     if states_t.in_degrees {
         return Err(format!("task.guess.states: {} is in degrees; write it in radians (inDegrees=no)", states_file.display()));
     }
+    for (key, file, t) in [("task.guess.states", states_file, &states_t), ("task.guess.controls", controls_file, &controls_t)] {
+        let (first, last) = (t.time[0], t.time[t.nrows() - 1]);
+        if !first_row_only && (first > duration || last < 0.0) {
+            return Err(format!(
+                "{key}: {}: its time runs from {first} to {last} s, outside the problem's 0 to {duration} s: expected a file whose rows cover the motion",
+                file.display()
+            ));
+        }
+    }
+    // A used column must hold numbers: a NaN cell would become a NaN (or silently clamped) guess.
+    let finite = |key: &str, file: &std::path::Path, label: &str, col: &[f64], times: &[f64]| -> Result<(), String> {
+        match col.iter().position(|v| !v.is_finite()) {
+            Some(r) => Err(format!("{key}: {}: column '{label}' is {} at time {} (data row {}): expected a number", file.display(), col[r], times[r], r + 1)),
+            None => Ok(()),
+        }
+    };
     // The file's own rows (so the transcription interpolates the file, not a resampling of
     // it); a static guess is its first row at the start and the end.
     let time: Vec<f64> = match first_row_only {
@@ -317,6 +333,9 @@ pub fn trajectory_from_files(
     let mut states = vec![vec![0.0; problem.states.len()]; n];
     for (i, spec_i) in problem.states.iter().enumerate() {
         let col = state_column(&states_t, osim, model, vars, i);
+        if let Some(c) = col {
+            finite("task.guess.states", states_file, &spec_i.name, c, &states_t.time)?;
+        }
         for (k, &t) in time.iter().enumerate() {
             states[k][i] = match col {
                 Some(c) => interp(&states_t.time, c, t),
@@ -333,7 +352,9 @@ pub fn trajectory_from_files(
         let col = controls_t
             .column(name)
             .or_else(|| controls_t.column(&format!("/forceset/{name}")))
-            .ok_or_else(|| format!("task.guess.controls: {} has no column for muscle '{name}'", controls_file.display()))?;
+            .or_else(|| controls_t.column(&format!("{name}_excitation")))
+            .ok_or_else(|| format!("task.guess.controls: {} has no column for muscle '{name}' (or '/forceset/{name}', '{name}_excitation')", controls_file.display()))?;
+        finite("task.guess.controls", controls_file, name, col, &controls_t.time)?;
         for (k, &t) in time.iter().enumerate() {
             controls[k][i] = interp(&controls_t.time, col, t);
         }

@@ -30,7 +30,8 @@ pub enum LoadSpec {
     },
     /// Isokinetic ergometer: a motor holds the crank at the task's cadence and absorbs whatever
     /// torque the rider applies; the work is set by `task.average_power_w`.
-    Isokinetic,
+    /// (A struct variant, so that unknown keys beside `kind` are refused as for the others.)
+    Isokinetic {},
     /// Torque table versus crank angle (degrees) or time (s).
     Table {
         variable: TableOf,
@@ -65,7 +66,7 @@ impl LoadSpec {
                 CrankLoad::ConstantPower { power_w: *power_w, omega_min: 1.0, inertia_kg_m2: *inertia_kg_m2 }
             }
             // The motor's torque is a control of the problem, not a load model.
-            LoadSpec::Isokinetic => CrankLoad::constant_power(0.0),
+            LoadSpec::Isokinetic {} => CrankLoad::constant_power(0.0),
             LoadSpec::Road { total_mass_kg, gear_ratio, wheel_radius_m, crr, cda_m2, grade } => {
                 let mut r = cadence_model::crank::RoadLoad::new(*total_mass_kg, *gear_ratio, *wheel_radius_m, *crr, *cda_m2);
                 r.grade = *grade;
@@ -98,7 +99,7 @@ impl LoadSpec {
                 check_range("task.load.power_w", *power_w, 0.0, 3000.0)?;
                 check_range("task.load.inertia_kg_m2", *inertia_kg_m2, 0.0, 1000.0)?;
             }
-            LoadSpec::Isokinetic => {}
+            LoadSpec::Isokinetic {} => {}
             LoadSpec::Road { total_mass_kg, gear_ratio, wheel_radius_m, crr, cda_m2, grade } => {
                 check_range("task.load.total_mass_kg", *total_mass_kg, 20.0, 300.0)?;
                 check_range("task.load.gear_ratio", *gear_ratio, 0.5, 8.0)?;

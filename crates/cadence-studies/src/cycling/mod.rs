@@ -190,7 +190,7 @@ impl CyclingTask {
         }
         if let Some(load) = &self.load {
             load.validate()?;
-            if *load == LoadSpec::Isokinetic && self.average_power_w.is_none() {
+            if matches!(load, LoadSpec::Isokinetic {}) && self.average_power_w.is_none() {
                 return Err("task.load.kind = \"isokinetic\" needs task.average_power_w: the motor holds the cadence, the power target sets the work".into());
             }
         }
@@ -227,7 +227,7 @@ impl CyclingTask {
     }
 
     fn isokinetic(&self) -> bool {
-        self.load == Some(LoadSpec::Isokinetic)
+        matches!(self.load, Some(LoadSpec::Isokinetic {}))
     }
 }
 

@@ -126,6 +126,11 @@ impl ReferenceSeries {
             let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
             let (_, header) = lines.next().ok_or_else(|| format!("{}: the file is empty", path.display()))?;
             let labels: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
+            for (j, l) in labels.iter().enumerate() {
+                if let Some(k) = labels[..j].iter().position(|p| p == l) {
+                    return Err(format!("{}, line 1: column name '{l}' appears twice (columns {} and {}): names must be unique", path.display(), k + 1, j + 1));
+                }
+            }
             let idx: Vec<usize> = [x, mean, sd]
                 .iter()
                 .map(|c| {
@@ -137,8 +142,11 @@ impl ReferenceSeries {
             let mut cols = vec![vec![]; 3];
             for (n, line) in lines {
                 let fields: Vec<&str> = line.split(',').map(|s| s.trim()).collect();
+                if fields.len() != labels.len() {
+                    return Err(format!("{}, line {}: expected {} fields (one per header column), found {}", path.display(), n + 1, labels.len(), fields.len()));
+                }
                 for (k, &i) in idx.iter().enumerate() {
-                    let f = fields.get(i).ok_or_else(|| format!("{}, line {}: expected {} fields, found {}", path.display(), n + 1, labels.len(), fields.len()))?;
+                    let f = fields[i];
                     let v: f64 = f.parse().map_err(|_| format!("{}, line {}: '{f}' is not a number", path.display(), n + 1))?;
                     cols[k].push(v);
                 }
@@ -299,6 +307,17 @@ pub fn tracking_cost(
         _ => return Err(format!("{key}: give either sd_column or sd")),
     };
     let reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, sd).map_err(|e| format!("{key}.reference: {e}"))?;
+    if g.x == Abscissa::CrankAngleDeg {
+        // A crank-angle reference is one revolution, repeated: a longer span is not that.
+        let span = reference.x[reference.x.len() - 1] - reference.x[0];
+        if span > 360.0 {
+            return Err(format!(
+                "{key}.reference: {}: column '{}' spans {span} deg of crank angle: a crank-angle reference covers one revolution (at most 360 deg), which repeats",
+                g.reference.display(),
+                g.x_column
+            ));
+        }
+    }
     let block = Arc::new(TrackingBlock { model: model.clone(), kind });
     let (scale, offset, shift, abscissa) = (g.scale, g.offset, g.shift, g.x);
     let params: cadence_ocp::ParamFn = Arc::new(move |t: f64| {

@@ -305,14 +305,16 @@ pub fn parse(text: &str, path: &Path, data: Option<&Path>) -> Result<LoadedStudy
         _ => PathBuf::from("."),
     };
     let mut loaded = LoadedStudy { study, path: path.to_path_buf(), base_dir, text: text.to_string(), data: data.map(Path::to_path_buf) };
-    resolve_paths(&mut loaded).map_err(|(key, msg)| StudyError::at_key(path, text, &key, msg))?;
     validate(&loaded.study).map_err(|(key, msg)| StudyError::at_key(path, text, &key, msg))?;
+    resolve_paths(&mut loaded).map_err(|(key, msg)| StudyError::at_key(path, text, &key, msg))?;
     Ok(loaded)
 }
 
 /// Every file path of the study made absolute or relative to the working directory.
 fn resolve_paths(l: &mut LoadedStudy) -> Result<(), (String, String)> {
     let (base, data) = (l.base_dir.clone(), l.data.clone());
+    // Every input file is resolved and must exist, so that a missing one is named before
+    // anything is built or solved.
     let resolve = |key: &str, p: &mut PathBuf| -> Result<(), (String, String)> {
         let s = p.to_string_lossy().into_owned();
         *p = if let Some(rest) = s.strip_prefix("$data/") {
@@ -325,6 +327,9 @@ fn resolve_paths(l: &mut LoadedStudy) -> Result<(), (String, String)> {
         } else {
             base.join(&*p)
         };
+        if !p.is_file() {
+            return Err((key.into(), format!("{key} = \"{s}\": {}: no such file", p.display())));
+        }
         Ok(())
     };
     let st = &mut l.study;
@@ -595,8 +600,10 @@ mod tests {
         // Edits apply to either source.
         let s = ok("[model]\nrigid_tendons = true\nmuscles = \"degroote\"\n");
         assert!(s.model.edits.rigid_tendons);
-        let s = ok("[model]\nkind = \"osim\"\nfile = \"m.osim\"\nrigid_tendons = true\n");
-        assert!(matches!(&s.model.source, ModelSource::Osim(f) if f.file.ends_with("m.osim")));
+        // Input files must exist.
+        let e = err("[model]\nkind = \"osim\"\nfile = \"m.osim\"\nrigid_tendons = true\n");
+        assert_eq!(e.key.as_deref(), Some("model.file"), "{e}");
+        assert!(e.message.contains("no such file"), "{e}");
     }
 
     #[test]
@@ -646,6 +653,8 @@ mod tests {
         assert_eq!(e.key.as_deref(), Some("report.overlay_controls"), "{e}");
         let e = err("[[sweep.cases]]\nname = \"a\"\n[[sweep.cases]]\nname = \"a\"\n");
         assert!(e.message.contains("two sweep cases are named 'a'"), "{e}");
+        let e = err("[task]\naverage_power_w = 100\n[task.load]\nkind = \"isokinetic\"\npower_w = 5\n");
+        assert!(e.message.contains("unknown field `power_w`"), "{e}");
         let e = err("[model]\nkind = \"osim\"\nfile = \"$data/m.osim\"\n");
         assert!(e.message.contains("pass --data DIR"), "{e}");
     }

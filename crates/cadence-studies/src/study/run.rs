@@ -103,7 +103,7 @@ pub fn describe_task(cp: &CyclingProblem) -> String {
     let load = match &t.load {
         None => "the model's own crank load".to_string(),
         Some(LoadSpec::ConstantPower { power_w, .. }) => format!("constant-power load {power_w} W"),
-        Some(LoadSpec::Isokinetic) => "isokinetic ergometer".to_string(),
+        Some(LoadSpec::Isokinetic {}) => "isokinetic ergometer".to_string(),
         Some(LoadSpec::Road { total_mass_kg, gear_ratio, grade, .. }) => format!("road load ({total_mass_kg} kg, gear ratio {gear_ratio}, grade {grade})"),
         Some(LoadSpec::Table { variable, x, .. }) => format!("tabulated load ({} points vs {variable:?})", x.len()),
     };
