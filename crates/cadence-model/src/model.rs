@@ -124,6 +124,27 @@ impl Model {
         self.muscles.iter().position(|m| m.name == name)
     }
 
+    /// The external load on the coordinates that is neither the tree nor a force element (the
+    /// crank's load): `Some((coordinate, Q))` with the generalised force `Q` it applies to its
+    /// one coordinate. With `qdd`, `Q = -(torque + equivalent_inertia * qdd)`; without (forward
+    /// dynamics, where an inertia would have to be in the tree), `Q = -torque`.
+    pub fn coordinate_load<T: Real>(&self, t: T, q: &[T], qd: &[T], qdd: Option<&[T]>) -> Option<(usize, T)> {
+        let crank = self.crank.as_ref()?;
+        let c = crank.coordinate;
+        Some((
+            c,
+            match qdd {
+                Some(qdd) => crank.load.generalized_force(t, q[c], qd[c], qdd[c]),
+                None => -crank.load.resistive_torque(t, q[c], qd[c]),
+            },
+        ))
+    }
+
+    /// The rotational inertia the [`Model::coordinate_load`] adds to its coordinate (0 without one).
+    pub fn coordinate_load_inertia(&self) -> f64 {
+        self.crank.as_ref().map_or(0.0, |c| c.load.equivalent_inertia())
+    }
+
     /// Check every part against the tree; the message names the part.
     pub fn validate(&self) -> Result<(), String> {
         for m in &self.muscles {

@@ -4,7 +4,7 @@
 
 pub mod bike_rider;
 pub mod cycling;
-pub mod formulation;
+pub use cadence_formulation as formulation;
 pub mod goals;
 pub mod source;
 pub mod study;

@@ -1,0 +1,99 @@
+//! Holonomic constraint blocks: the constraint at position, velocity or acceleration level, and
+//! `J^T lambda` (constraint forces and defect projections).
+
+use super::scatter;
+use cadence_model::ad::VectorFn;
+use cadence_model::model::Model;
+use cadence_model::spatial::Vec3;
+use cadence_model::Real;
+use std::sync::Arc;
+
+/// A holonomic constraint at position (0), velocity (1) or acceleration (2) level.
+/// Inputs: q (then qdot, qddot) of `coords`; one output per constrained direction.
+pub struct ConstraintBlock {
+    pub model: Arc<Model>,
+    /// Bodies this block needs (see `Multibody::kinematics_masked`).
+    pub mask: Vec<bool>,
+    pub constraint: usize,
+    pub coords: Vec<usize>,
+    pub level: usize,
+}
+
+impl VectorFn for ConstraintBlock {
+    fn n_in(&self) -> usize {
+        (self.level + 1) * self.coords.len()
+    }
+    /// `phi_dot = J qdot` is linear in qdot; `phi_ddot = J qddot + Jdot qdot` is linear in
+    /// qddot.
+    fn zero_second_derivative(&self, r: usize, c: usize) -> bool {
+        let n = self.coords.len();
+        match self.level {
+            1 => r >= n && c >= n,
+            2 => r >= 2 * n && c >= n,
+            _ => false,
+        }
+    }
+    fn n_out(&self) -> usize {
+        self.model.constraints[self.constraint].len()
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let nq = mb.nq();
+        let zero = vec![T::zero(); nq];
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let qd = if self.level >= 1 { scatter(nq, &self.coords, &x[n..2 * n]) } else { zero.clone() };
+        let qdd = if self.level >= 2 { scatter(nq, &self.coords, &x[2 * n..]) } else { zero };
+        let kin = mb.kinematics_masked(&q, &qd, &qdd, Some(&self.mask));
+        let c = &self.model.constraints[self.constraint];
+        let v = match self.level {
+            0 => c.position_error(mb, &kin),
+            1 => c.velocity_error(mb, &kin),
+            _ => c.acceleration_error(mb, &kin),
+        };
+        out.copy_from_slice(&v);
+    }
+}
+
+/// `J^T lambda` of one constraint for `coords`: inputs q of `coords`, then one multiplier per
+/// direction. The same block gives constraint forces (multipliers) and the defect projections
+/// (slacks).
+pub struct ConstraintJacobianTransposeBlock {
+    pub model: Arc<Model>,
+    /// Bodies this block needs (see `Multibody::kinematics_masked`).
+    pub mask: Vec<bool>,
+    pub constraint: usize,
+    pub coords: Vec<usize>,
+}
+
+impl VectorFn for ConstraintJacobianTransposeBlock {
+    fn n_in(&self) -> usize {
+        self.coords.len() + self.model.constraints[self.constraint].len()
+    }
+    /// Linear in the multipliers.
+    fn zero_second_derivative(&self, _r: usize, c: usize) -> bool {
+        c >= self.coords.len()
+    }
+    fn n_out(&self) -> usize {
+        self.coords.len()
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let nq = mb.nq();
+        let q = scatter(nq, &self.coords, &x[..n]);
+        let zero = vec![T::zero(); nq];
+        let kin = mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask));
+        let c = &self.model.constraints[self.constraint];
+        let ja = mb.point_jacobian(&kin, c.body_a, &Vec3::cst(c.point_a));
+        let jb = mb.point_jacobian(&kin, c.body_b, &Vec3::cst(c.point_b));
+        for (j, &coord) in self.coords.iter().enumerate() {
+            let col = ja[coord] - jb[coord];
+            let mut s = T::zero();
+            for (d, dir) in c.directions.iter().enumerate() {
+                s += Vec3::cst(*dir).dot(&col) * x[n + d];
+            }
+            out[j] = s;
+        }
+    }
+}

@@ -1,0 +1,266 @@
+//! The implicit formulation: inverse dynamics as path constraints, accelerations as controls,
+//! and holonomic constraints with the defect projection.
+
+use crate::actuator::CoordinateActuator;
+use crate::blocks::activation::ActivationBlock;
+use crate::blocks::constraint::{ConstraintBlock, ConstraintJacobianTransposeBlock};
+use crate::blocks::inverse_dynamics::InverseDynamicsBlock;
+use crate::blocks::muscle::{muscle_moment_term, path_mask, CompliantMuscleBlock, CompliantMuscleOutput};
+use crate::blocks::passive::PassiveForceBlock;
+use crate::layout::{constraint_coordinates, subtree_groups, VariableLayout};
+use cadence_model::model::Model;
+use cadence_ocp::blocks::{Identity, Scale};
+use cadence_ocp::{DefectCorrection, Duration, Dynamics, PathConstraint, PathPart, Points, Problem, Term, VarRef, VarSpec};
+use std::sync::Arc;
+
+/// Bounds of the implicit formulation's auxiliary variables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImplicitOptions {
+    /// Coordinates left out of the constraint projection (those the task prescribes).
+    pub unprojected: Vec<usize>,
+    /// Coordinate actuators (a motor on the crank, joint torques): a control each, adding
+    /// `optimal_force * control` to its coordinate's generalised force.
+    pub actuators: Vec<CoordinateActuator>,
+    /// Units of the multiplier variables, in newtons: the NLP variable is `lambda / scale`, so
+    /// pedal forces of hundreds of newtons are numbers of order one for the solver.
+    pub multiplier_scale: f64,
+    /// The task makes q and qdot periodic: position and velocity constraints are then implied
+    /// at the last mesh point and are not imposed there again (that would make rows dependent).
+    pub periodic: bool,
+    pub speed: f64,
+    pub acceleration: f64,
+    pub multiplier: f64,
+    pub slack: f64,
+    pub activation: [f64; 2],
+    pub tendon_force: [f64; 2],
+    pub tendon_force_rate: f64,
+    /// Compliant muscles keep OpenSim's state, the fibre length, with its explicit derivative
+    /// (the fibre velocity from the force equilibrium) instead of a normalised tendon-force state
+    /// with an implicit equilibrium residual.
+    pub fiber_length_states: bool,
+    pub fiber_length: [f64; 2],
+}
+
+impl Default for ImplicitOptions {
+    fn default() -> Self {
+        ImplicitOptions {
+            unprojected: vec![],
+            actuators: vec![],
+            multiplier_scale: 100.0,
+            periodic: false,
+            speed: 50.0,
+            acceleration: 2000.0,
+            multiplier: 1e4,
+            slack: 1.0,
+            activation: [0.01, 1.0],
+            tendon_force: [0.0, 5.0],
+            tendon_force_rate: 100.0,
+            fiber_length_states: false,
+            fiber_length: [0.001, 1.0],
+        }
+    }
+}
+
+/// The implicit dynamics of `model` as a [`Problem`] with no goals yet.
+pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &ImplicitOptions) -> Result<(Problem, VariableLayout), String> {
+    model.validate()?;
+    let mb = &model.multibody;
+    let nq = mb.nq();
+    let mut prob = Problem::new(duration);
+    let mut lay = VariableLayout { lambda_scale: bounds.multiplier_scale, ..Default::default() };
+    if !(bounds.multiplier_scale > 0.0) {
+        return Err(format!("multiplier scale must be positive, got {}", bounds.multiplier_scale));
+    }
+    for c in &mb.coordinates {
+        lay.q.push(prob.add_state(VarSpec::new(c.name.clone(), c.range[0], c.range[1])));
+    }
+    for c in &mb.coordinates {
+        lay.qd.push(prob.add_state(VarSpec::new(format!("{}_speed", c.name), -bounds.speed, bounds.speed)));
+    }
+    for m in &model.muscles {
+        lay.a.push(prob.add_state(VarSpec::new(format!("{}_activation", m.name), bounds.activation[0], bounds.activation[1])));
+    }
+    let fiber_states = bounds.fiber_length_states;
+    for m in &model.muscles {
+        lay.ft.push((m.compliant() && !fiber_states).then(|| {
+            prob.add_state(VarSpec::new(format!("{}_tendon_force", m.name), bounds.tendon_force[0], bounds.tendon_force[1]))
+        }));
+        lay.fiber_length.push((m.compliant() && fiber_states).then(|| {
+            prob.add_state(VarSpec::new(format!("{}_fiber_length", m.name), bounds.fiber_length[0], bounds.fiber_length[1]))
+        }));
+    }
+    for c in &mb.coordinates {
+        lay.qdd.push(prob.add_control(VarSpec::new(format!("{}_accel", c.name), -bounds.acceleration, bounds.acceleration)));
+    }
+    for m in &model.muscles {
+        lay.e.push(prob.add_control(VarSpec::new(format!("{}_excitation", m.name), bounds.activation[0], bounds.activation[1])));
+    }
+    for m in &model.muscles {
+        lay.dft.push((m.compliant() && !fiber_states).then(|| {
+            prob.add_control(VarSpec::new(format!("{}_tendon_force_rate", m.name), -bounds.tendon_force_rate, bounds.tendon_force_rate))
+        }));
+    }
+    for c in &model.constraints {
+        lay.lambda.push(
+            (0..c.len())
+                .map(|d| {
+                    let b = bounds.multiplier / bounds.multiplier_scale;
+                    prob.add_control(VarSpec::new(format!("{}_lambda{d}", c.name), -b, b))
+                })
+                .collect(),
+        );
+    }
+    for a in &bounds.actuators {
+        if a.coordinate >= nq {
+            return Err(format!("actuator '{}' drives coordinate index {} which does not exist", a.name, a.coordinate));
+        }
+        lay.actuator_controls.push(prob.add_control(VarSpec::new(a.name.clone(), a.control_bounds[0], a.control_bounds[1])));
+    }
+    let st = |v: &[usize]| v.iter().map(|&i| VarRef::State(i)).collect::<Vec<_>>();
+    let ct = |v: &[usize]| v.iter().map(|&i| VarRef::Control(i)).collect::<Vec<_>>();
+
+    // Kinematic rates: dq/dt = qdot, dqdot/dt = qddot; tendon: d f_t/dt = df_t.
+    prob.dynamics.push(Dynamics { term: Term::new("dq/dt", Arc::new(Identity(nq)), st(&lay.qd)), states: lay.q.clone() });
+    prob.dynamics.push(Dynamics { term: Term::new("dqdot/dt", Arc::new(Identity(nq)), ct(&lay.qdd)), states: lay.qd.clone() });
+    for (i, m) in model.muscles.iter().enumerate() {
+        let block = Arc::new(ActivationBlock { model: model.clone(), muscle: i });
+        prob.dynamics.push(Dynamics {
+            term: Term::new(format!("activation {}", m.name), block, vec![VarRef::Control(lay.e[i]), VarRef::State(lay.a[i])]),
+            states: vec![lay.a[i]],
+        });
+        if let (Some(f), Some(df)) = (lay.ft[i], lay.dft[i]) {
+            prob.dynamics.push(Dynamics {
+                term: Term::new(format!("tendon {}", m.name), Arc::new(Identity(1)), vec![VarRef::Control(df)]),
+                states: vec![f],
+            });
+        }
+    }
+
+    // Equations of motion, one row per coordinate.
+    let mut parts = vec![];
+    let pick = |coords: &[usize], v: &[usize]| coords.iter().map(|&c| v[c]).collect::<Vec<usize>>();
+    for group in subtree_groups(mb) {
+        let block = Arc::new(InverseDynamicsBlock { model: model.clone(), mask: mb.coordinate_mask(&group), coords: group.clone() });
+        let mut inputs = st(&pick(&group, &lay.q));
+        inputs.extend(st(&pick(&group, &lay.qd)));
+        inputs.extend(ct(&pick(&group, &lay.qdd)));
+        parts.push(PathPart { term: Term::new("inverse dynamics", block, inputs), rows: group.clone(), coef: 1.0 });
+    }
+    for (i, m) in model.muscles.iter().enumerate() {
+        let coords = m.path.coordinates_spanned(mb);
+        if coords.is_empty() {
+            continue;
+        }
+        let term = muscle_moment_term(&mut prob, &model, &lay, i, &coords);
+        parts.push(PathPart { term, rows: coords.clone(), coef: 1.0 });
+        if let (Some(f), Some(df)) = (lay.ft[i], lay.dft[i]) {
+            let mut inputs = st(&pick(&coords, &lay.q));
+            inputs.extend(st(&pick(&coords, &lay.qd)));
+            inputs.extend([VarRef::State(lay.a[i]), VarRef::State(f), VarRef::Control(df)]);
+            let block = Arc::new(CompliantMuscleBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords, output: CompliantMuscleOutput::EquilibriumResidual });
+            prob.path.push(PathConstraint::single(
+                Term::new(format!("equilibrium {}", m.name), block, inputs),
+                vec![0.0],
+                vec![0.0],
+                Points::All,
+            ));
+        }
+    }
+    for (k, c) in model.constraints.iter().enumerate() {
+        let coords = constraint_coordinates(mb, k, &model);
+        let mut inputs = st(&pick(&coords, &lay.q));
+        inputs.extend(ct(&lay.lambda[k]));
+        let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone() });
+        parts.push(PathPart {
+            term: Term::new(format!("constraint force {}", c.name), block, inputs),
+            rows: coords,
+            coef: -bounds.multiplier_scale,
+        });
+    }
+    for (a, &u) in bounds.actuators.iter().zip(&lay.actuator_controls) {
+        parts.push(PathPart {
+            term: Term::new(format!("actuator {}", a.name), Arc::new(Scale(vec![a.optimal_force])), vec![VarRef::Control(u)]),
+            rows: vec![a.coordinate],
+            coef: -1.0,
+        });
+    }
+    for (k, f) in model.forces.iter().enumerate() {
+        use cadence_model::force::ForceElement;
+        let coords: Vec<usize> = match f {
+            ForceElement::PointToPointSpring(s) => {
+                let mut v = mb.coordinates_moving(s.body1);
+                v.extend(mb.coordinates_moving(s.body2));
+                v.sort_unstable();
+                v.dedup();
+                v
+            }
+            ForceElement::CoordinateLimitForce(l) => vec![l.coordinate],
+            ForceElement::PrescribedForce(f) => mb.coordinates_moving(f.body),
+            ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) => {
+                return Err(format!(
+                    "force '{}' is an actuator; the implicit formulation takes actuators through its options (ImplicitOptions::actuators), not from the model's forces yet",
+                    f.name()
+                ));
+            }
+            _ => (0..nq).collect(),
+        };
+        if coords.is_empty() {
+            continue;
+        }
+        let mut inputs = st(&pick(&coords, &lay.q));
+        inputs.extend(st(&pick(&coords, &lay.qd)));
+        let block = Arc::new(PassiveForceBlock { model: model.clone(), mask: mb.coordinate_mask(&coords), element: k, coords: coords.clone() });
+        parts.push(PathPart { term: Term::new(format!("force {}", f.name()), block, inputs), rows: coords, coef: -1.0 });
+    }
+    prob.path.push(PathConstraint {
+        name: "equations of motion".into(),
+        parts,
+        lower: vec![0.0; nq],
+        upper: vec![0.0; nq],
+        points: Points::All,
+        scale: 1.0,
+    });
+
+    // Constraints with the defect projection.
+    for (k, c) in model.constraints.iter().enumerate() {
+        let coords = constraint_coordinates(mb, k, &model);
+        let nd = c.len();
+        for level in 0..3 {
+            let mut inputs = st(&pick(&coords, &lay.q));
+            if level >= 1 {
+                inputs.extend(st(&pick(&coords, &lay.qd)));
+            }
+            if level >= 2 {
+                inputs.extend(ct(&pick(&coords, &lay.qdd)));
+            }
+            let block = Arc::new(ConstraintBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone(), level });
+            let points = match (level, bounds.periodic) {
+                (2, _) => Points::All,
+                (_, true) => Points::MeshExceptLast,
+                _ => Points::Mesh,
+            };
+            prob.path.push(PathConstraint::single(
+                Term::new(format!("{} {}", c.name, ["position", "velocity", "acceleration"][level]), block, inputs),
+                vec![0.0; nd],
+                vec![0.0; nd],
+                points,
+            ));
+        }
+        // Prescribed coordinates (held by bounds) take no part in the projection: a correction
+        // there would let them drift from their prescription.
+        let projected: Vec<usize> = coords.iter().copied().filter(|c| !bounds.unprojected.contains(c)).collect();
+        for (which, states) in [("mu", &lay.q), ("nu", &lay.qd)] {
+            let slacks: Vec<usize> = (0..nd)
+                .map(|d| prob.add_slack(VarSpec::new(format!("{}_{which}{d}", c.name), -bounds.slack, bounds.slack)))
+                .collect();
+            let mut inputs = st(&pick(&projected, &lay.q));
+            inputs.extend(slacks.iter().map(|&s| VarRef::Slack(s)));
+            let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: projected.clone() });
+            prob.corrections.push(DefectCorrection {
+                term: Term::new(format!("{} projection {which}", c.name), block, inputs),
+                states: pick(&projected, states),
+            });
+        }
+    }
+    Ok((prob, lay))
+}

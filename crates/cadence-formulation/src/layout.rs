@@ -1,0 +1,60 @@
+//! Where the formulation's variables are in the problem, and how the model's coordinates group
+//! into blocks.
+
+use cadence_model::model::Model;
+use cadence_model::multibody::Multibody;
+
+/// Indices of the formulation's variables in the problem.
+#[derive(Clone, Debug, Default)]
+pub struct VariableLayout {
+    pub q: Vec<usize>,
+    pub qd: Vec<usize>,
+    pub a: Vec<usize>,
+    /// Normalised tendon force state per muscle (compliant muscles only).
+    pub ft: Vec<Option<usize>>,
+    pub qdd: Vec<usize>,
+    pub e: Vec<usize>,
+    pub dft: Vec<Option<usize>>,
+    /// Per constraint, one multiplier control per direction.
+    pub lambda: Vec<Vec<usize>>,
+    /// Constraint force (N) per unit of a multiplier variable.
+    pub lambda_scale: f64,
+    /// One control per actuator of [`ImplicitOptions::actuators`](crate::ImplicitOptions::actuators).
+    pub actuator_controls: Vec<usize>,
+    /// Fibre-length state per muscle (explicit formulation, compliant muscles only).
+    pub fiber_length: Vec<Option<usize>>,
+    /// Auxiliary control per coordinate holding the muscles' generalised force (explicit
+    /// formulation; `None` for coordinates no muscle spans).
+    pub muscle_generalized_force: Vec<Option<usize>>,
+}
+
+/// The coordinates that move either body of constraint `k`.
+pub fn constraint_coordinates(mb: &Multibody, k: usize, model: &Model) -> Vec<usize> {
+    let c = &model.constraints[k];
+    let mut v = mb.coordinates_moving(c.body_a);
+    v.extend(mb.coordinates_moving(c.body_b));
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// Coordinates grouped by the subtree of ground they move: the inverse dynamics of one group does
+/// not depend on the others, so each group is its own block.
+pub fn subtree_groups(mb: &Multibody) -> Vec<Vec<usize>> {
+    let mut groups: Vec<(usize, Vec<usize>)> = vec![];
+    for (c, coord) in mb.coordinates.iter().enumerate() {
+        let body = mb.joints[coord.joint].child;
+        // Topmost ancestor whose joint has coordinates.
+        let top = mb
+            .ancestors(body)
+            .into_iter()
+            .rev()
+            .find(|&b| mb.joints[mb.body_joint[b].unwrap()].axes.iter().any(|a| a.coordinate.is_some()))
+            .unwrap_or(body);
+        match groups.iter_mut().find(|(t, _)| *t == top) {
+            Some((_, g)) => g.push(c),
+            None => groups.push((top, vec![c])),
+        }
+    }
+    groups.into_iter().map(|(_, g)| g).collect()
+}
