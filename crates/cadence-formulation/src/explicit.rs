@@ -1,6 +1,6 @@
 //! The explicit formulation: forward dynamics as the state derivative, as OpenSim computes it.
 
-use crate::actuator::CoordinateActuator;
+use crate::actuator::TaskActuator;
 use crate::blocks::activation::ActivationBlock;
 use crate::blocks::forward_dynamics::ForwardDynamicsBlock;
 use crate::blocks::muscle::muscle_moment_term;
@@ -14,7 +14,7 @@ use std::sync::Arc;
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExplicitOptions {
     /// Coordinate actuators: a control each.
-    pub actuators: Vec<CoordinateActuator>,
+    pub actuators: Vec<TaskActuator>,
     pub speed: f64,
     pub activation: [f64; 2],
     pub excitation: [f64; 2],
@@ -138,7 +138,7 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
 pub fn explicit_torque_problem(
     model: Arc<Model>,
     duration: Duration,
-    actuators: Vec<CoordinateActuator>,
+    actuators: Vec<TaskActuator>,
     speed_bound: f64,
 ) -> Result<(Problem, VariableLayout), String> {
     if !model.muscles.is_empty() {

@@ -1,7 +1,7 @@
 //! The implicit formulation: inverse dynamics as path constraints, accelerations as controls,
 //! and holonomic constraints with the defect projection.
 
-use crate::actuator::CoordinateActuator;
+use crate::actuator::TaskActuator;
 use crate::blocks::activation::ActivationBlock;
 use crate::blocks::constraint::{ConstraintBlock, ConstraintJacobianTransposeBlock};
 use crate::blocks::inverse_dynamics::InverseDynamicsBlock;
@@ -20,7 +20,7 @@ pub struct ImplicitOptions {
     pub unprojected: Vec<usize>,
     /// Coordinate actuators (a motor on the crank, joint torques): a control each, adding
     /// `optimal_force * control` to its coordinate's generalised force.
-    pub actuators: Vec<CoordinateActuator>,
+    pub actuators: Vec<TaskActuator>,
     /// Units of the multiplier variables, in newtons: the NLP variable is `lambda / scale`, so
     /// pedal forces of hundreds of newtons are numbers of order one for the solver.
     pub multiplier_scale: f64,
@@ -36,7 +36,8 @@ pub struct ImplicitOptions {
     pub tendon_force_rate: f64,
     /// Compliant muscles keep OpenSim's state, the fibre length, with its explicit derivative
     /// (the fibre velocity from the force equilibrium) instead of a normalised tendon-force state
-    /// with an implicit equilibrium residual.
+    /// with an implicit equilibrium residual. Set by [`implicit_problem`] (false) and
+    /// [`explicit_solved_problem`] (true).
     pub fiber_length_states: bool,
     pub fiber_length: [f64; 2],
 }
@@ -61,8 +62,24 @@ impl Default for ImplicitOptions {
     }
 }
 
-/// The implicit dynamics of `model` as a [`Problem`] with no goals yet.
+/// The implicit dynamics of `model` as a [`Problem`] with no goals yet: accelerations as
+/// controls with inverse-dynamics residuals, and compliant tendons as normalised tendon-force
+/// states with an implicit equilibrium residual (De Groote et al. 2016).
 pub fn implicit_problem(model: Arc<Model>, duration: Duration, bounds: &ImplicitOptions) -> Result<(Problem, VariableLayout), String> {
+    acceleration_variables_problem(model, duration, &ImplicitOptions { fiber_length_states: false, ..bounds.clone() })
+}
+
+/// The explicit dynamics of `model` with solved accelerations: OpenSim's states (compliant
+/// tendons as fibre lengths with their explicit rate, the fibre velocity from the force
+/// equilibrium), and `qddot` as auxiliary variables tied by `M qddot + C - G - Q = 0` at every
+/// node, so each defect's rate is forward dynamics' without a forward-dynamics block.
+pub fn explicit_solved_problem(model: Arc<Model>, duration: Duration, bounds: &ImplicitOptions) -> Result<(Problem, VariableLayout), String> {
+    acceleration_variables_problem(model, duration, &ImplicitOptions { fiber_length_states: true, ..bounds.clone() })
+}
+
+/// Both forms with accelerations as variables (they share the equations of motion and differ in
+/// the muscles' tendon states, `bounds.fiber_length_states`).
+fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds: &ImplicitOptions) -> Result<(Problem, VariableLayout), String> {
     model.validate()?;
     let mb = &model.multibody;
     let nq = mb.nq();

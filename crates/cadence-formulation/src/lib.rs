@@ -20,7 +20,7 @@ pub mod explicit;
 pub mod implicit;
 pub mod layout;
 
-pub use actuator::CoordinateActuator;
+pub use actuator::TaskActuator;
 pub use blocks::activation::ActivationBlock;
 pub use blocks::constraint::{ConstraintBlock, ConstraintJacobianTransposeBlock};
 pub use blocks::forward_dynamics::ForwardDynamicsBlock;
@@ -28,5 +28,5 @@ pub use blocks::inverse_dynamics::InverseDynamicsBlock;
 pub use blocks::muscle::{CompliantMuscleBlock, CompliantMuscleOutput, MuscleMomentBlock, TendonState};
 pub use blocks::passive::PassiveForceBlock;
 pub use explicit::{explicit_problem, explicit_torque_problem, ExplicitOptions};
-pub use implicit::{implicit_problem, ImplicitOptions};
+pub use implicit::{explicit_solved_problem, implicit_problem, ImplicitOptions};
 pub use layout::{constraint_coordinates, subtree_groups, VariableLayout};

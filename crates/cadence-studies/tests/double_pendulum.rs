@@ -8,7 +8,7 @@ use cadence_model::spatial::Transform;
 use cadence_nlp::SolverOptions;
 use cadence_ocp::blocks::PowerSum;
 use cadence_ocp::{transcribe, Cost, CostKind, Duration, Scheme, Term, Trajectory, VarRef};
-use cadence_studies::formulation::{explicit_torque_problem, CoordinateActuator};
+use cadence_studies::formulation::{explicit_torque_problem, TaskActuator};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
@@ -47,7 +47,7 @@ fn swing_up_matches_moco() {
         welds: vec![],
     });
     let acts = (0..2)
-        .map(|c| CoordinateActuator { name: format!("tau{}", c + 1), coordinate: c, optimal_force: 1.0, control_bounds: [-100.0, 100.0] })
+        .map(|c| TaskActuator { name: format!("tau{}", c + 1), coordinate: c, optimal_force: 1.0, control_bounds: [-100.0, 100.0] })
         .collect();
     let (mut p, lay) = explicit_torque_problem(model, Duration::Fixed(2.0), acts, 50.0).unwrap();
     p.states[lay.q[0]].initial = Some([-PI / 2.0; 2]);

@@ -1,6 +1,6 @@
 //! Forward dynamics of the whole model: the explicit formulation's `qddot`.
 
-use crate::actuator::CoordinateActuator;
+use crate::actuator::TaskActuator;
 use cadence_model::ad::VectorFn;
 use cadence_model::model::Model;
 use cadence_model::Real;
@@ -14,7 +14,7 @@ use std::sync::Arc;
 /// block per point couples every coordinate, which is what an explicit formulation is.
 pub struct ForwardDynamicsBlock {
     pub model: Arc<Model>,
-    pub actuators: Vec<CoordinateActuator>,
+    pub actuators: Vec<TaskActuator>,
     pub force_coords: Vec<usize>,
 }
 

@@ -12,7 +12,7 @@ pub mod load;
 pub mod outputs;
 
 use crate::bike_rider::BikeRiderLayout;
-use crate::formulation::{self, CoordinateActuator, ExplicitOptions, ImplicitOptions, VariableLayout};
+use crate::formulation::{self, TaskActuator, ExplicitOptions, ImplicitOptions, VariableLayout};
 use crate::goals::average_power::add_average_power;
 use crate::goals::effort::EffortGoal;
 use crate::goals::outputs::resolve;
@@ -298,12 +298,11 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     let mut actuators = vec![];
     if isokinetic {
         // A motor holds the crank speed; its torque is a control.
-        actuators.push(CoordinateActuator { name: "ergometer_torque".into(), coordinate: crank, optimal_force: 100.0, control_bounds: [-10.0, 10.0] });
+        actuators.push(TaskActuator { name: "ergometer_torque".into(), coordinate: crank, optimal_force: 100.0, control_bounds: [-10.0, 10.0] });
     }
     let duration = Duration::Fixed(t_end);
-    let implicit = |fiber_length_states: bool| ImplicitOptions {
+    let with_accelerations = ImplicitOptions {
         periodic: task.periodic,
-        fiber_length_states,
         unprojected: if isokinetic { vec![crank] } else { vec![] },
         actuators: actuators.clone(),
         ..Default::default()
@@ -315,8 +314,8 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
         (FormulationChoice::Explicit, Accelerations::ForwardDynamics) => {
             formulation::explicit_problem(model.clone(), duration, &ExplicitOptions { actuators: actuators.clone(), ..Default::default() })?
         }
-        (FormulationChoice::Explicit, Accelerations::Solved) => formulation::implicit_problem(model.clone(), duration, &implicit(true))?,
-        (FormulationChoice::Implicit, _) => formulation::implicit_problem(model.clone(), duration, &implicit(false))?,
+        (FormulationChoice::Explicit, Accelerations::Solved) => formulation::explicit_solved_problem(model.clone(), duration, &with_accelerations)?,
+        (FormulationChoice::Implicit, _) => formulation::implicit_problem(model.clone(), duration, &with_accelerations)?,
     };
 
     // The crank starts at crank_start_rad and, unless bounds say otherwise, turns forward at
