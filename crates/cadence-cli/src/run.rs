@@ -4,7 +4,7 @@
 use crate::report;
 use cadence_nlp::Iteration;
 use cadence_studies::study::run::{self, Observer, RunResult, Setup, StageSummary};
-use cadence_studies::study::summary::{self, cores, group_terms, Summary};
+use cadence_studies::study::summary::{self, cores, group_terms, OutputLock, Summary};
 use cadence_studies::study::{self, sweep, LoadedStudy};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -145,6 +145,13 @@ pub fn run(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> ExitCo
         eprintln!("error: {e}");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
+    let _lock = match OutputLock::acquire(&dir) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
     println!("cadence {} run {}", env!("CARGO_PKG_VERSION"), study_path.display());
     let r = match run::run(&loaded, &mut Printer { quiet: false }) {
         Ok(r) => r,
@@ -194,6 +201,13 @@ pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: O
         eprintln!("error: {e}");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
+    let _lock = match OutputLock::acquire(&root) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
     println!("cadence {} sweep {}: {} cases, {} cores", env!("CARGO_PKG_VERSION"), study_path.display(), cases.len(), cores());
     let mut summaries: Vec<Result<Summary, String>> = vec![];
     let results = sweep::run_cases(&cases, &mut Printer { quiet: true }, |name, l, r| {
@@ -207,7 +221,20 @@ pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: O
         }
         summaries.push(s);
     });
-    let table = results_table(&base, &cases, &summaries);
+    // results.csv covers every finished case: those run now, and (with --cases) the others' summary.json
+    // from an earlier run into the same folder.
+    let mut done: Vec<(String, Result<serde_json::Value, String>)> = vec![];
+    for c in &base.study.sweep.cases {
+        if let Some(k) = cases.iter().position(|(n, _)| n == &c.name) {
+            let v = summaries[k].as_ref().map_err(|e| e.clone()).and_then(|s| serde_json::to_value(s).map_err(|e| e.to_string()));
+            done.push((c.name.clone(), v));
+        } else if let Ok(text) = std::fs::read_to_string(root.join(&c.name).join("summary.json")) {
+            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
+                done.push((c.name.clone(), Ok(v)));
+            }
+        }
+    }
+    let table = results_table(&base, &done);
     let mut text = table.0.join(",") + "\n";
     for r in &table.1 {
         text.push_str(&(r.join(",") + "\n"));
@@ -243,8 +270,9 @@ pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: O
     }
 }
 
-/// `results.csv`: one row per case: its name, nodes, the keys it sets, then what it gave.
-fn results_table(base: &LoadedStudy, cases: &[(String, LoadedStudy)], summaries: &[Result<Summary, String>]) -> (Vec<String>, Vec<Vec<String>>) {
+/// `results.csv`: one row per case (its summary.json as written): its name, nodes, the keys it
+/// sets, then what it gave.
+fn results_table(base: &LoadedStudy, rows_in: &[(String, Result<serde_json::Value, String>)]) -> (Vec<String>, Vec<Vec<String>>) {
     // The swept keys (other than mesh.nodes, which has its own column), in order of first use.
     let mut keys: Vec<String> = vec![];
     for c in &base.study.sweep.cases {
@@ -256,10 +284,12 @@ fn results_table(base: &LoadedStudy, cases: &[(String, LoadedStudy)], summaries:
     }
     // Term groups over every case, in order of first appearance.
     let mut groups: Vec<String> = vec![];
-    for s in summaries.iter().flatten() {
-        for g in s.term_groups.keys() {
-            if !groups.contains(g) {
-                groups.push(g.clone());
+    for (_, s) in rows_in {
+        if let Ok(s) = s {
+            for g in s["term_groups"].as_object().into_iter().flat_map(|m| m.keys()) {
+                if !groups.contains(g) {
+                    groups.push(g.clone());
+                }
             }
         }
     }
@@ -268,25 +298,24 @@ fn results_table(base: &LoadedStudy, cases: &[(String, LoadedStudy)], summaries:
     header.extend(["status", "iterations", "objective"].map(String::from));
     header.extend(groups.iter().map(|g| format!("{g}_term")));
     header.extend(["within_1sd", "average_power_w", "average_cadence_rpm", "solve_time_s", "max_violation"].map(String::from));
+    let num = |v: &serde_json::Value, digits: usize| v.as_f64().map(|x| format!("{x:.digits$}")).unwrap_or_default();
     let mut rows = vec![];
-    for ((name, l), s) in cases.iter().zip(summaries) {
-        let mut row = vec![name.clone(), l.study.mesh.nodes.to_string()];
+    for (name, s) in rows_in {
         let set = base.study.sweep.cases.iter().find(|c| &c.name == name).map(sweep::case_settings).unwrap_or_default();
+        let nodes = set.iter().find(|(k, _)| k == "mesh.nodes").map(|(_, v)| v.clone()).unwrap_or_else(|| base.study.mesh.nodes.to_string());
+        let mut row = vec![name.clone(), nodes];
         for k in &keys {
             row.push(set.iter().find(|(kk, _)| kk == k).map(|(_, v)| v.clone()).unwrap_or_default());
         }
         match s {
             Ok(s) => {
-                row.extend([s.status.clone(), s.iterations.to_string(), format!("{:.6}", s.objective)]);
-                row.extend(groups.iter().map(|g| s.term_groups.get(g).map(|v| format!("{v:.6}")).unwrap_or_default()));
-                row.extend([
-                    // Empty when the case tracks nothing.
-                    if s.tracking.is_empty() { String::new() } else { s.all_within_one_sd.to_string() },
-                    format!("{:.3}", s.average_power_w),
-                    format!("{:.3}", s.average_cadence_rpm),
-                    format!("{:.3}", s.solve_time_s),
-                    format!("{:.2e}", s.max_violation),
-                ]);
+                row.extend([s["status"].as_str().unwrap_or("").to_string(), s["iterations"].to_string(), num(&s["objective"], 6)]);
+                row.extend(groups.iter().map(|g| num(&s["term_groups"][g], 6)));
+                // Empty when the case tracks nothing.
+                let tracks = s["tracking"].as_array().is_some_and(|t| !t.is_empty());
+                row.push(if tracks { s["all_within_one_sd"].to_string() } else { String::new() });
+                row.extend([num(&s["average_power_w"], 3), num(&s["average_cadence_rpm"], 3), num(&s["solve_time_s"], 3)]);
+                row.push(s["max_violation"].as_f64().map(|x| format!("{x:.2e}")).unwrap_or_default());
             }
             Err(e) => {
                 // A CSV cell: no commas or line breaks.

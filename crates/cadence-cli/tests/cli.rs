@@ -331,6 +331,12 @@ fn sweep_runs_the_cases_of_a_built_in_rider_study() {
         }
     }
     assert!(std::fs::read_to_string(out_dir.join("report.html")).unwrap().contains("<table>"));
+    // Redoing one case keeps the other's row (from its summary.json) in results.csv.
+    let out = cadence(&["sweep", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--cases", "c90"]);
+    assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
+    let again = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
+    assert_eq!(again.lines().count(), 3, "{again}");
+    assert_eq!(again.lines().nth(1), csv.lines().nth(1), "the c80 row changed");
 }
 
 /// Set-ups that cannot be solved are refused before the first iteration.
@@ -342,4 +348,30 @@ fn infeasible_set_ups_are_refused_before_solving() {
         &["hip_flexion_r would reach", "outside its range", "model.saddle_height_m"],
     );
     assert_rejected("too_many_revolutions", "[task]\nrevolutions = 5\n[mesh]\nnodes = 9\n", &["task.revolutions = 5", "outside its range"]);
+}
+
+/// A run owns its output folder: a live run's lock refuses a second run into it; a killed run's
+/// lock is taken over, and the lock is gone when the run ends.
+#[test]
+fn a_run_owns_its_output_folder() {
+    let dir = scratch("lock");
+    let study = dir.join("s.toml");
+    std::fs::write(&study, "[mesh]\nnodes = 4\nscheme = \"backward-euler\"\n[solver]\nmax_iter = 0\n").unwrap();
+    let out_dir = dir.join("out");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let lock = out_dir.join(".cadence.lock");
+    // This test process stands for a run that is still going.
+    std::fs::write(&lock, format!("{}\n", std::process::id())).unwrap();
+    let out = cadence(&["run", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert_eq!(out.code, 2, "{}\n{}", out.stdout, out.stderr);
+    assert!(out.stderr.contains("another cadence run") && out.stderr.contains(&std::process::id().to_string()), "{}", out.stderr);
+    assert!(!out_dir.join("summary.json").exists());
+    // A process id that is not running: a killed run's lock.
+    std::fs::write(&lock, "4000000000\n").unwrap();
+    let out = cadence(&["run", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert_eq!(out.code, 1, "{}\n{}", out.stdout, out.stderr);
+    assert!(out_dir.join("summary.json").is_file());
+    assert!(!lock.exists(), "the lock outlived its run");
+    let left: Vec<String> = std::fs::read_dir(&out_dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with('.')).collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
 }

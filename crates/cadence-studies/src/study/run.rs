@@ -141,6 +141,12 @@ pub fn run(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<RunResult
     let s = &study.study;
     let t0 = Instant::now();
     let (problem, mut tr) = build(study)?;
+    // The report's overlay is read now, so that a broken file is found before the solve.
+    let r = &s.report;
+    if let (Some(st), Some(ct)) = (&r.overlay_states, &r.overlay_controls) {
+        crate::cycling::guess::trajectory_from_files(problem.osim.as_ref(), &problem.model, &problem.vars, &problem.problem, false, st, ct, problem.task.duration())
+            .map_err(|e| format!("{}: report.overlay_states / report.overlay_controls: {e}", study.path.display()))?;
+    }
     let build_time_s = t0.elapsed().as_secs_f64();
     let (scheme, nodes) = (s.mesh.scheme, s.mesh.nodes);
 

@@ -193,8 +193,66 @@ pub fn iterations_csv(log: &[Iteration]) -> String {
     s
 }
 
+/// Write `text` to `path` whole: into a temporary file beside it, then renamed over it, so a run
+/// killed while writing leaves the earlier file or none, never part of one.
 pub fn write(path: &Path, text: &str) -> Result<(), String> {
-    std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    write_whole(path, |tmp| std::fs::write(tmp, text).map_err(|e| e.to_string()))
+}
+
+fn write_whole(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.partial"));
+    write(&tmp).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// A run's claim on its output folder: `.cadence.lock` holding the process id, created only if
+/// absent (a hard link of a finished temporary file, so it never exists half-written), removed
+/// when dropped. A second run into the folder is refused while the first is alive; the lock of a
+/// run that was killed (its process is gone) is taken over.
+pub struct OutputLock {
+    path: PathBuf,
+}
+
+impl OutputLock {
+    pub fn acquire(dir: &Path) -> Result<OutputLock, String> {
+        let path = dir.join(".cadence.lock");
+        let me = std::process::id();
+        let tmp = dir.join(format!(".cadence.lock.{me}"));
+        std::fs::write(&tmp, format!("{me}\n")).map_err(|e| format!("cannot write into the output folder {}: {e}", dir.display()))?;
+        let result = (|| {
+            for _ in 0..2 {
+                match std::fs::hard_link(&tmp, &path) {
+                    Ok(()) => return Ok(OutputLock { path: path.clone() }),
+                    Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                        let holder = std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse::<u32>().ok());
+                        match holder {
+                            Some(pid) if pid != me && Path::new(&format!("/proc/{pid}")).exists() => {
+                                return Err(format!(
+                                    "{}: another cadence run (process {pid}) is writing into this folder: wait for it to end, or give another --out",
+                                    dir.display()
+                                ))
+                            }
+                            // Its run is gone (killed): take the folder over.
+                            _ => {
+                                let _ = std::fs::remove_file(&path);
+                            }
+                        }
+                    }
+                    Err(e) => return Err(format!("cannot create {}: {e}", path.display())),
+                }
+            }
+            Err(format!("{}: cannot claim the output folder (its lock file keeps changing)", dir.display()))
+        })();
+        let _ = std::fs::remove_file(&tmp);
+        result
+    }
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
 }
 
 /// Write the run's files into `dir` (created if missing), then `extra` (name, contents), then
@@ -206,8 +264,10 @@ pub fn write_run(dir: &Path, study: &LoadedStudy, r: &RunResult, case: Option<&s
     names.push("summary.json");
     let files: Vec<(String, PathBuf)> = names.iter().map(|f| (f.to_string(), dir.join(f))).collect();
     let traj = &r.solution.trajectory;
-    cadence_osim::write_storage(&storage_table("states", &traj.time, &traj.state_names, &traj.states), &files[0].1).map_err(|e| e.to_string())?;
-    cadence_osim::write_storage(&storage_table("controls", &traj.time, &traj.control_names, &traj.controls), &files[1].1).map_err(|e| e.to_string())?;
+    for (k, (name, names, rows)) in [("states", &traj.state_names, &traj.states), ("controls", &traj.control_names, &traj.controls)].into_iter().enumerate() {
+        let table = storage_table(name, &traj.time, names, rows);
+        write_whole(&files[k].1, |tmp| cadence_osim::write_storage(&table, tmp).map_err(|e| e.to_string()))?;
+    }
     write(&files[2].1, &csv(&r.outputs.labels, &r.outputs.rows))?;
     write(&files[3].1, &iterations_csv(&r.log))?;
     for (k, (_, text)) in extra.iter().enumerate() {
