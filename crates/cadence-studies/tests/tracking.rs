@@ -111,3 +111,23 @@ fn malformed_references_are_refused() {
     let e = cycling::build_rider(&BikeRiderParams::default(), &task(vec![goal("knee_angle_r_deg", long, 1.0)])).err().unwrap();
     assert!(e.contains("task.tracking[0].reference") && e.contains("spans 3590 deg"), "{e}");
 }
+
+/// An OpenSim storage reference says whether its angles are in degrees: a state in radians
+/// tracked against an `inDegrees=yes` file reads the file's degrees as radians' worth.
+#[test]
+fn storage_references_in_degrees_are_converted_for_radian_outputs() {
+    let p = std::env::temp_dir().join(format!("cadence-tracking-{}-deg.sto", std::process::id()));
+    std::fs::write(&p, "knee\nversion=1\nnRows=2\nnColumns=3\ninDegrees=yes\nendheader\ntime\tknee_mean\tknee_sd\n0\t-70\t5\n1\t-70\t5\n").unwrap();
+    let g = |output: &str| TrackingGoal {
+        x_column: "time".into(),
+        mean_column: "knee_mean".into(),
+        sd_column: Some("knee_sd".into()),
+        x: Abscissa::TimeS,
+        ..goal(output, p.clone(), 1.0)
+    };
+    let cp = cycling::build_rider(&BikeRiderParams::default(), &task(vec![g("knee_angle_r"), g("knee_angle_r_deg")])).unwrap();
+    let rad = (cp.tracked[0].reference)(0.3);
+    assert!((rad[0] - (-70f64).to_radians()).abs() < 1e-12 && (rad[1] - 5f64.to_radians()).abs() < 1e-12, "{rad:?}");
+    let deg = (cp.tracked[1].reference)(0.3);
+    assert_eq!(deg, vec![-70.0, 5.0]);
+}

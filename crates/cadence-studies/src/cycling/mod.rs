@@ -15,7 +15,7 @@ use crate::bike_rider::BikeRiderLayout;
 use crate::formulation::{self, TaskActuator, ExplicitOptions, ImplicitOptions, VariableLayout};
 use crate::goals::average_power::add_average_power;
 use crate::goals::effort::EffortGoal;
-use crate::goals::outputs::resolve;
+use crate::goals::outputs::{angle_unit, resolve};
 use crate::goals::periodic::add_periodic;
 use crate::goals::tracking::{tracking_cost, TrackingBlock, TrackingGoal};
 use crate::source::LoadedModel;
@@ -379,7 +379,8 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     for (i, g) in task.tracking.iter().enumerate() {
         let key = format!("task.tracking[{i}]");
         let (kind, inputs) = resolve(&model, &vars, &problem, rider.as_ref(), &g.output).map_err(|e| format!("{key}.output: {e}"))?;
-        let cost = tracking_cost(g, &key, &model, kind.clone(), inputs.clone(), t_end, task.revolutions)?;
+        let unit = angle_unit(&model, &vars, &problem, &g.output);
+        let cost = tracking_cost(g, &key, &model, kind.clone(), inputs.clone(), unit, t_end, task.revolutions)?;
         let reference = cost.term.params.clone().ok_or("internal: a tracking cost without its reference")?;
         problem.costs.push(cost);
         tracked.push(Tracked { goal: g.clone(), block: Arc::new(TrackingBlock { model: model.clone(), kind }), inputs, reference });

@@ -13,7 +13,7 @@
 
 use crate::bike_rider::BikeRiderLayout;
 use crate::formulation::VariableLayout;
-use crate::goals::tracking::OutputKind;
+use crate::goals::tracking::{AngleUnit, OutputKind};
 use cadence_model::force::ForceElement;
 use cadence_model::model::Model;
 use cadence_ocp::{Problem, VarRef};
@@ -86,4 +86,16 @@ fn rider_output(vars: &VariableLayout, layout: &BikeRiderLayout, name: &str) -> 
         }
     }
     None
+}
+
+/// The angle unit of output `name` (resolved by [`resolve`]): degrees for the `_deg` names,
+/// radians for the states of rotational coordinates and their speeds, `None` for anything else.
+pub fn angle_unit(model: &Model, vars: &VariableLayout, problem: &Problem, name: &str) -> Option<AngleUnit> {
+    if name.ends_with("_deg") || name.starts_with("segment_angle_deg:") {
+        return Some(AngleUnit::Degrees);
+    }
+    let state = problem.state_index(name)?;
+    let rotation = |c: usize| model.multibody.coordinates[c].motion == cadence_model::multibody::Motion::Rotation;
+    let coordinate = vars.q.iter().position(|&i| i == state).or_else(|| vars.qd.iter().position(|&i| i == state))?;
+    rotation(coordinate).then_some(AngleUnit::Radians)
 }

@@ -88,6 +88,16 @@ pub struct ReferenceSeries {
     pub x: Vec<f64>,
     pub mean: Vec<f64>,
     pub sd: Vec<f64>,
+    /// An OpenSim storage file's `inDegrees` (its angles in degrees or radians); `None` for CSV,
+    /// whose values are taken in the output's own units.
+    pub in_degrees: Option<bool>,
+}
+
+/// The angle unit of a tracked output, to read references whose header says theirs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AngleUnit {
+    Degrees,
+    Radians,
 }
 
 impl ReferenceSeries {
@@ -109,8 +119,10 @@ impl ReferenceSeries {
 
     fn load_columns(path: &Path, x: &str, mean: &str, sd: &str) -> Result<Self, String> {
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let mut in_degrees = None;
         let cols: Vec<Vec<f64>> = if ext == "sto" || ext == "mot" {
             let t = cadence_osim::read_storage(path).map_err(|e| e.to_string())?;
+            in_degrees = Some(t.in_degrees);
             [x, mean, sd]
                 .iter()
                 .map(|c| {
@@ -168,7 +180,7 @@ impl ReferenceSeries {
         if let Some(i) = m.iter().position(|v| !v.is_finite()) {
             return Err(format!("{}: column '{mean}' row {} is not finite", path.display(), i + 1));
         }
-        Ok(ReferenceSeries { x: xs, mean: m, sd: s })
+        Ok(ReferenceSeries { x: xs, mean: m, sd: s, in_degrees })
     }
 
     /// Mean and SD at `x`, linearly interpolated; `period` wraps the abscissa (crank angle).
@@ -298,6 +310,7 @@ pub fn tracking_cost(
     model: &Arc<Model>,
     kind: OutputKind,
     inputs: Vec<cadence_ocp::VarRef>,
+    angle: Option<AngleUnit>,
     duration: f64,
     revolutions: f64,
 ) -> Result<cadence_ocp::Cost, String> {
@@ -306,7 +319,20 @@ pub fn tracking_cost(
         (None, Some(v)) => Sd::Constant(v),
         _ => return Err(format!("{key}: give either sd_column or sd")),
     };
-    let reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, sd).map_err(|e| format!("{key}.reference: {e}"))?;
+    let mut reference = ReferenceSeries::load(&g.reference, &g.x_column, &g.mean_column, sd).map_err(|e| format!("{key}.reference: {e}"))?;
+    // An OpenSim file says whether its angles are in degrees: read them in the output's unit
+    // (a constant `sd` is already in it).
+    let factor = match (reference.in_degrees, angle) {
+        (Some(true), Some(AngleUnit::Radians)) => std::f64::consts::PI / 180.0,
+        (Some(false), Some(AngleUnit::Degrees)) => 180.0 / std::f64::consts::PI,
+        _ => 1.0,
+    };
+    if factor != 1.0 {
+        reference.mean.iter_mut().for_each(|v| *v *= factor);
+        if g.sd.is_none() {
+            reference.sd.iter_mut().for_each(|v| *v *= factor);
+        }
+    }
     if g.x == Abscissa::CrankAngleDeg {
         // A crank-angle reference is one revolution, repeated: a longer span is not that.
         let span = reference.x[reference.x.len() - 1] - reference.x[0];
