@@ -22,6 +22,11 @@ fn demo_converges_at_150_w_and_90_rpm() {
     assert!((p - 150.0).abs() < 1.5, "average power {p}");
     assert!((c - 90.0).abs() < 0.01, "cadence {c}");
     assert!(summary["max_violation"].as_f64().unwrap() < 1e-6);
+    // The demo's optimum stretches the vasti far past their passive range at top dead centre:
+    // said in the output and in summary.json.
+    let warnings: Vec<&str> = summary["warnings"].as_array().unwrap().iter().filter_map(|w| w.as_str()).collect();
+    assert!(warnings.iter().any(|w| w.starts_with("vasti_r: passive fibre force reaches") && w.contains("x its maximal isometric force")), "{warnings:?}");
+    assert!(stdout.contains("warning") && stdout.contains("vasti_r: passive fibre force"), "{stdout}");
     for f in ["states.sto", "controls.sto", "outputs.csv", "summary.json"] {
         assert!(out_dir.join(f).exists(), "{f} missing");
     }

@@ -24,7 +24,13 @@ pub struct CyclingOutputs {
     /// Time averages with the scheme's quadrature.
     pub average_power_w: f64,
     pub average_cadence_rpm: f64,
+    /// What the solution does that deserves a look (passive structures far beyond their range).
+    pub warnings: Vec<String>,
 }
+
+/// Passive fibre force above this many times the maximal isometric force is warned about: the
+/// solution then leans on passive structures beyond any physiological range.
+pub const PASSIVE_FORCE_WARNING: f64 = 1.0;
 
 /// How well one tracked output follows its reference over the mesh points.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -35,6 +41,22 @@ pub struct TrackingFit {
     pub points: usize,
     /// Points where `|y - mean| > sd`.
     pub points_outside_one_sd: usize,
+}
+
+/// Elastic passive fibre force (N) of muscle `m` at one point's states (the fibre length follows
+/// from the tendon state; its rate does not change the elastic force).
+fn passive_fiber_force(model: &Model, vars: &VariableLayout, m: usize, s: &[f64], path: &ResolvedPath<f64>, qd: &[f64]) -> f64 {
+    let muscle = &model.muscles[m];
+    let (l, v) = (path.length(), path.lengthening_speed(qd));
+    let a = s[vars.a[m]];
+    let out = if let Some(lm) = vars.fiber_length.get(m).copied().flatten() {
+        muscle.fiber_length_explicit(a, l, v, s[lm])
+    } else if let Some(ft) = vars.ft.get(m).copied().flatten() {
+        muscle.compliant_implicit(a, l, v, s[ft], 0.0)
+    } else {
+        muscle.rigid(a, l, v)
+    };
+    out.passive_fiber_force
 }
 
 /// Tendon force (N) of muscle `m` at one point's states, from whichever tendon state the layout
@@ -84,6 +106,8 @@ impl CyclingProblem {
         let mut fits: Vec<TrackingFit> = self.tracked.iter().map(|t| TrackingFit { output: t.goal.output.clone(), ..Default::default() }).collect();
         let mut rows = vec![];
         let mut power = vec![];
+        // Per muscle: the largest passive fibre force and the crank angle where it occurs.
+        let mut passive_peak: Vec<(f64, f64)> = vec![(0.0, 0.0); model.muscles.len()];
         for (k, &time) in traj.time.iter().enumerate() {
             let s = &traj.states[k];
             let u = &traj.controls[k];
@@ -143,7 +167,12 @@ impl CyclingProblem {
                 });
             }
             for (m, muscle) in model.muscles.iter().enumerate() {
-                row.push(tendon_force(model, &self.vars, m, s, &muscle.path.at(mb, &kin, &q), &qd));
+                let path = muscle.path.at(mb, &kin, &q);
+                row.push(tendon_force(model, &self.vars, m, s, &path, &qd));
+                let passive = passive_fiber_force(model, &self.vars, m, s, &path, &qd);
+                if passive > passive_peak[m].0 {
+                    passive_peak[m] = (passive, q[crank].to_degrees());
+                }
             }
             rows.push(row);
         }
@@ -151,6 +180,17 @@ impl CyclingProblem {
         // Cadence as a crank sensor averages it: the time average of the crank speed.
         let speed: Vec<f64> = traj.states.iter().map(|s| s[self.vars.qd[crank]]).collect();
         let average_cadence_rpm = scheme.time_average(&speed) * 60.0 / (2.0 * PI);
-        CyclingOutputs { labels, rows, fits, average_power_w, average_cadence_rpm }
+        let mut warnings = vec![];
+        for (muscle, &(peak, angle)) in model.muscles.iter().zip(&passive_peak) {
+            let f0 = muscle.max_isometric_force();
+            if peak > PASSIVE_FORCE_WARNING * f0 {
+                warnings.push(format!(
+                    "{}: passive fibre force reaches {peak:.0} N ({:.1} x its maximal isometric force {f0:.0} N) at crank angle {angle:.0} deg: the solution leans on passive structures beyond their physiological range",
+                    muscle.name,
+                    peak / f0
+                ));
+            }
+        }
+        CyclingOutputs { labels, rows, fits, average_power_w, average_cadence_rpm, warnings }
     }
 }

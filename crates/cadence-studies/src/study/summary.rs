@@ -96,7 +96,8 @@ pub struct Summary {
     pub solver_backend: String,
     pub hessian: String,
     pub cores: usize,
-    /// The model source's and the task's warnings, then the solver's.
+    /// The model source's and the task's warnings, the solution's (passive forces beyond range),
+    /// then the solver's.
     pub warnings: Vec<String>,
     pub last_evaluation_error: Option<String>,
     pub files: BTreeMap<String, String>,
@@ -141,7 +142,7 @@ pub fn summary(study: &LoadedStudy, r: &RunResult, case: Option<&str>, files: &[
         solver_backend: format!("{:?}", sol.nlp.backend).to_lowercase(),
         hessian: format!("{:?}", last.hessian).to_lowercase(),
         cores: cores(),
-        warnings: r.problem.warnings.iter().chain(&sol.nlp.warnings).cloned().collect(),
+        warnings: r.problem.warnings.iter().chain(&r.outputs.warnings).chain(&sol.nlp.warnings).cloned().collect(),
         last_evaluation_error: sol.nlp.last_eval_error.clone(),
         files: files.iter().map(|(k, p)| (k.clone(), p.display().to_string())).collect(),
     }
