@@ -20,7 +20,7 @@ cadence - musculoskeletal optimal control by direct collocation
 
 Usage:
   cadence run <study.toml> [--out DIR] [--data DIR]
-  cadence sweep <study.toml> [--out DIR] [--data DIR] [--cases A,B,...]
+  cadence sweep <study.toml> [--out DIR] [--data DIR] [--cases A,B,...] [--resume]
   cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
   cadence inspect <model.osim> [--strict]
   cadence help | --help | -h
@@ -37,7 +37,10 @@ Commands:
           ../shared/data/park2020).
   sweep   Run every [[sweep.cases]] of a study (each the study with some keys changed)
           into <out>/<case>/, then write results.csv and report.html (table of all
-          cases, their curves overlaid) into <out>. --cases runs only the named cases.
+          cases, their curves overlaid) into <out>. --cases runs only the named cases;
+          --resume skips the cases already finished in <out> with the same inputs (a
+          case is finished when its summary.json is written, last). results.csv covers
+          every finished case.
   bench model <file.osim> [--repeat K]
           Time loading an OpenSim model (best and median of K runs, default 20).
   bench   Solve the built-in demo (the settings of examples/cycling.toml) at --nodes
@@ -83,6 +86,7 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
     let mut out: Option<PathBuf> = None;
     let mut data: Option<PathBuf> = None;
     let mut only: Option<Vec<String>> = None;
+    let mut resume = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -98,6 +102,7 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
                 Ok(v) => data = Some(PathBuf::from(v)),
                 Err(e) => return usage_error(&e),
             },
+            "--resume" if sweep => resume = true,
             "--cases" if sweep => match value(&mut it, "--cases") {
                 Ok(v) => only = Some(v.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect()),
                 Err(e) => return usage_error(&e),
@@ -123,7 +128,7 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
         }
     }
     if sweep {
-        run::sweep(&p, out.as_deref(), data.as_deref(), only.as_deref())
+        run::sweep(&p, out.as_deref(), data.as_deref(), only.as_deref(), resume)
     } else {
         run::run(&p, out.as_deref(), data.as_deref())
     }

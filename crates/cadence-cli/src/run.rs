@@ -183,7 +183,7 @@ pub fn run(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> ExitCo
 
 /// `cadence sweep`: every case of `[sweep]`, each into `<out>/<case>/`, then results.csv and
 /// report.html in `<out>`. Exit 0 only when every case converged.
-pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: Option<&[String]>) -> ExitCode {
+pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: Option<&[String]>, resume: bool) -> ExitCode {
     let base = match load(study_path, data) {
         Ok(l) => l,
         Err(code) => return code,
@@ -200,6 +200,16 @@ pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: O
     if let Err(e) = writable(&root) {
         eprintln!("error: {e}");
         return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    // A finished case's summary.json, if its inputs are those of this run.
+    let finished = |name: &str, l: &LoadedStudy| -> Option<serde_json::Value> {
+        let text = std::fs::read_to_string(root.join(name).join("summary.json")).ok()?;
+        let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+        (v["inputs_hash"].as_str() == Some(summary::inputs_hash(l).as_str())).then_some(v)
+    };
+    let (cases, skipped): (Vec<_>, Vec<_>) = cases.into_iter().partition(|(name, l)| !(resume && finished(name, l).is_some()));
+    for (name, _) in &skipped {
+        println!("case {name}: finished earlier with the same inputs (--resume): kept");
     }
     let _lock = match OutputLock::acquire(&root) {
         Ok(l) => l,
@@ -228,6 +238,10 @@ pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: O
         if let Some(k) = cases.iter().position(|(n, _)| n == &c.name) {
             let v = summaries[k].as_ref().map_err(|e| e.clone()).and_then(|s| serde_json::to_value(s).map_err(|e| e.to_string()));
             done.push((c.name.clone(), v));
+        } else if let Some((_, l)) = skipped.iter().find(|(n, _)| n == &c.name) {
+            if let Some(v) = finished(&c.name, l) {
+                done.push((c.name.clone(), Ok(v)));
+            }
         } else if let Ok(text) = std::fs::read_to_string(root.join(&c.name).join("summary.json")) {
             if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
                 done.push((c.name.clone(), Ok(v)));
@@ -262,7 +276,7 @@ pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: O
     }
     println!();
     println!("Files written: {} and {}", root.join("results.csv").display(), root.join("report.html").display());
-    if summaries.iter().all(|s| s.as_ref().is_ok_and(|s| s.success)) {
+    if summaries.iter().all(|s| s.as_ref().is_ok_and(|s| s.success)) && skipped.iter().all(|(n, l)| finished(n, l).is_some_and(|v| v["success"] == true)) {
         ExitCode::SUCCESS
     } else {
         eprintln!("cadence: not every case converged (see results.csv)");

@@ -337,6 +337,16 @@ fn sweep_runs_the_cases_of_a_built_in_rider_study() {
     let again = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
     assert_eq!(again.lines().count(), 3, "{again}");
     assert_eq!(again.lines().nth(1), csv.lines().nth(1), "the c80 row changed");
+    // --resume keeps the finished cases whose inputs are unchanged: nothing is solved again.
+    let out = cadence(&["sweep", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--resume"]);
+    assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
+    assert_eq!(out.stdout.matches("finished earlier with the same inputs").count(), 2, "{}", out.stdout);
+    assert_eq!(std::fs::read_to_string(out_dir.join("results.csv")).unwrap(), again);
+    // A changed study is solved again.
+    std::fs::write(&study, text.replace("average_power_w = 100", "average_power_w = 101")).unwrap();
+    let out = cadence(&["sweep", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--resume", "--cases", "c90"]);
+    assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
+    assert!(!out.stdout.contains("finished earlier"), "{}", out.stdout);
 }
 
 /// Set-ups that cannot be solved are refused before the first iteration.

@@ -62,6 +62,9 @@ pub struct Summary {
     pub study: String,
     /// The sweep case, for a case of `cadence sweep`.
     pub case: Option<String>,
+    /// A hash of everything the run read (the study text with `--data`): `cadence sweep --resume`
+    /// reuses a finished case only when it is unchanged.
+    pub inputs_hash: String,
     pub status: String,
     pub status_message: String,
     pub success: bool,
@@ -103,6 +106,18 @@ pub struct Summary {
     pub files: BTreeMap<String, String>,
 }
 
+/// FNV-1a (64 bit) of the study text and the data folder, in hex: stable across runs and
+/// machines.
+pub fn inputs_hash(study: &LoadedStudy) -> String {
+    let data = study.data.as_ref().map(|d| d.display().to_string()).unwrap_or_default();
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in study.text.bytes().chain([0u8]).chain(data.bytes()) {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
 /// Cores the solver may use.
 pub fn cores() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
@@ -116,6 +131,7 @@ pub fn summary(study: &LoadedStudy, r: &RunResult, case: Option<&str>, files: &[
         cadence_version: env!("CARGO_PKG_VERSION"),
         study: std::fs::canonicalize(&study.path).unwrap_or_else(|_| study.path.clone()).display().to_string(),
         case: case.map(str::to_string),
+        inputs_hash: inputs_hash(study),
         status: status_name(&sol.status),
         status_message: sol.status.describe(),
         success: sol.status.is_success(),
@@ -260,6 +276,9 @@ impl Drop for OutputLock {
 /// `summary.json` listing them all. Returns the summary.
 pub fn write_run(dir: &Path, study: &LoadedStudy, r: &RunResult, case: Option<&str>, extra: &[(&str, String)]) -> Result<Summary, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the output folder {}: {e}", dir.display()))?;
+    // summary.json marks a finished run: the old one goes first, so a run killed while writing
+    // never leaves new files under an old summary.
+    let _ = std::fs::remove_file(dir.join("summary.json"));
     let mut names: Vec<&str> = vec!["states.sto", "controls.sto", "outputs.csv", "iterations.csv"];
     names.extend(extra.iter().map(|(n, _)| *n));
     names.push("summary.json");
