@@ -385,3 +385,21 @@ fn a_run_owns_its_output_folder() {
     let left: Vec<String> = std::fs::read_dir(&out_dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with('.')).collect();
     assert!(left.is_empty(), "temporary files left: {left:?}");
 }
+
+/// An output folder that cannot be used is refused before solving: empty, or below a file.
+#[test]
+fn an_unusable_output_folder_is_refused_before_solving() {
+    let dir = scratch("bad_out");
+    let study = dir.join("s.toml");
+    std::fs::write(&study, "[mesh]\nnodes = 4\n").unwrap();
+    let out = cadence(&["run", study.to_str().unwrap(), "--out", ""]);
+    assert_eq!(out.code, 2, "{}\n{}", out.stdout, out.stderr);
+    assert!(out.stderr.contains("the output folder is empty"), "{}", out.stderr);
+    let file = dir.join("a_file");
+    std::fs::write(&file, "").unwrap();
+    let below = file.join("results");
+    let out = cadence(&["run", study.to_str().unwrap(), "--out", below.to_str().unwrap()]);
+    assert_eq!(out.code, 2, "{}\n{}", out.stdout, out.stderr);
+    assert!(out.stderr.contains("cannot create the output folder"), "{}", out.stderr);
+    assert!(!out.stdout.contains("iter"), "a solve started: {}", out.stdout);
+}
