@@ -12,6 +12,7 @@ pub mod multibody;
 pub mod muscle;
 pub mod path;
 pub mod spatial;
+pub mod workspace;
 pub mod wrap;
 
 pub use cadence_ad::{ad, scalar};

@@ -1,10 +1,10 @@
 //! Holonomic constraint blocks: the constraint at position, velocity or acceleration level, and
 //! `J^T lambda` (constraint forces and defect projections).
 
-use super::scatter;
 use cadence_model::ad::VectorFn;
 use cadence_model::model::Model;
 use cadence_model::spatial::Vec3;
+use cadence_model::workspace::{scatter_into, with_workspace, zeros_into, Workspace};
 use cadence_model::Real;
 use std::sync::Arc;
 
@@ -40,18 +40,21 @@ impl VectorFn for ConstraintBlock {
         let n = self.coords.len();
         let mb = &self.model.multibody;
         let nq = mb.nq();
-        let zero = vec![T::zero(); nq];
-        let q = scatter(nq, &self.coords, &x[..n]);
-        let qd = if self.level >= 1 { scatter(nq, &self.coords, &x[n..2 * n]) } else { zero.clone() };
-        let qdd = if self.level >= 2 { scatter(nq, &self.coords, &x[2 * n..]) } else { zero };
-        let kin = mb.kinematics_masked(&q, &qd, &qdd, Some(&self.mask));
-        let c = &self.model.constraints[self.constraint];
-        let v = match self.level {
-            0 => c.position_error(mb, &kin),
-            1 => c.velocity_error(mb, &kin),
-            _ => c.acceleration_error(mb, &kin),
-        };
-        out.copy_from_slice(&v);
+        with_workspace(|ws: &mut Workspace<T>| {
+            scatter_into(&mut ws.q, nq, &self.coords, &x[..n]);
+            let lo = if self.level >= 1 { n..2 * n } else { 0..0 };
+            scatter_into(&mut ws.qd, nq, &self.coords, &x[lo]);
+            let lo = if self.level >= 2 { 2 * n..3 * n } else { 0..0 };
+            scatter_into(&mut ws.qdd, nq, &self.coords, &x[lo]);
+            mb.kinematics_masked_into(&ws.q, &ws.qd, &ws.qdd, Some(&self.mask), &mut ws.kin);
+            let (c, kin) = (&self.model.constraints[self.constraint], &ws.kin);
+            let v = match self.level {
+                0 => c.position_error(mb, kin),
+                1 => c.velocity_error(mb, kin),
+                _ => c.acceleration_error(mb, kin),
+            };
+            out.copy_from_slice(&v);
+        });
     }
 }
 
@@ -81,12 +84,13 @@ impl VectorFn for ConstraintJacobianTransposeBlock {
         let n = self.coords.len();
         let mb = &self.model.multibody;
         let nq = mb.nq();
-        let q = scatter(nq, &self.coords, &x[..n]);
-        let zero = vec![T::zero(); nq];
-        let kin = mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask));
         let c = &self.model.constraints[self.constraint];
-        let ja = mb.point_jacobian(&kin, c.body_a, &Vec3::cst(c.point_a));
-        let jb = mb.point_jacobian(&kin, c.body_b, &Vec3::cst(c.point_b));
+        let (ja, jb) = with_workspace(|ws: &mut Workspace<T>| {
+            scatter_into(&mut ws.q, nq, &self.coords, &x[..n]);
+            zeros_into(&mut ws.zero, nq);
+            mb.kinematics_masked_into(&ws.q, &ws.zero, &ws.zero, Some(&self.mask), &mut ws.kin);
+            (mb.point_jacobian(&ws.kin, c.body_a, &Vec3::cst(c.point_a)), mb.point_jacobian(&ws.kin, c.body_b, &Vec3::cst(c.point_b)))
+        });
         for (j, &coord) in self.coords.iter().enumerate() {
             let col = ja[coord] - jb[coord];
             let mut s = T::zero();

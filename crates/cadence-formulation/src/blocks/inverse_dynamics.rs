@@ -1,8 +1,8 @@
 //! Inverse dynamics of one subtree of ground: the tree's share of the implicit equations of motion.
 
-use super::scatter;
 use cadence_model::ad::VectorFn;
 use cadence_model::model::Model;
+use cadence_model::workspace::{scatter_into, with_workspace, Workspace};
 use cadence_model::Real;
 use std::sync::Arc;
 
@@ -32,19 +32,22 @@ impl VectorFn for InverseDynamicsBlock {
         let n = self.coords.len();
         let mb = &self.model.multibody;
         let nq = mb.nq();
-        let q = scatter(nq, &self.coords, &x[..n]);
-        let qd = scatter(nq, &self.coords, &x[n..2 * n]);
-        let qdd = scatter(nq, &self.coords, &x[2 * n..]);
-        let kin = mb.kinematics_masked(&q, &qd, &qdd, Some(&self.mask));
-        let tau = mb.inverse_dynamics_with(&kin, &[], true);
-        for (j, &c) in self.coords.iter().enumerate() {
-            out[j] = tau[c];
-        }
-        if let Some((c, f)) = self.model.coordinate_load(T::cst(p[0]), &q, &qd, Some(&qdd)) {
-            if let Some(j) = self.coords.iter().position(|&k| k == c) {
-                // Residual = ID - applied force; the load's generalised force is negative.
-                out[j] -= f;
+        with_workspace(|ws: &mut Workspace<T>| {
+            scatter_into(&mut ws.q, nq, &self.coords, &x[..n]);
+            scatter_into(&mut ws.qd, nq, &self.coords, &x[n..2 * n]);
+            scatter_into(&mut ws.qdd, nq, &self.coords, &x[2 * n..]);
+            let (q, qd, qdd) = (&ws.q, &ws.qd, &ws.qdd);
+            mb.kinematics_masked_into(q, qd, qdd, Some(&self.mask), &mut ws.kin);
+            let tau = mb.inverse_dynamics_with(&ws.kin, &[], true);
+            for (j, &c) in self.coords.iter().enumerate() {
+                out[j] = tau[c];
             }
-        }
+            if let Some((c, f)) = self.model.coordinate_load(T::cst(p[0]), q, qd, Some(qdd)) {
+                if let Some(j) = self.coords.iter().position(|&k| k == c) {
+                    // Residual = ID - applied force; the load's generalised force is negative.
+                    out[j] -= f;
+                }
+            }
+        });
     }
 }

@@ -1,11 +1,11 @@
 //! Muscle blocks: a muscle's generalised force `F_T dL/dq` on the coordinates it spans, and a
 //! compliant muscle's state equation; and the term that reads a muscle's tendon state.
 
-use super::scatter;
 use crate::layout::VariableLayout;
 use cadence_model::ad::VectorFn;
 use cadence_model::model::Model;
 use cadence_model::multibody::Multibody;
+use cadence_model::workspace::{scatter_into, with_workspace, zeros_into, Workspace};
 use cadence_model::Real;
 use cadence_ocp::{Dynamics, Problem, Term, VarRef};
 use std::sync::Arc;
@@ -49,25 +49,28 @@ impl VectorFn for MuscleMomentBlock {
         let mb = &self.model.multibody;
         let m = &self.model.muscles[self.muscle];
         let nq = mb.nq();
-        let q = scatter(nq, &self.coords, &x[..n]);
-        let zero = vec![T::zero(); nq];
-        // Speeds matter only for the rigid tendon's force-velocity relation.
-        let qd = match self.tendon {
-            TendonState::Rigid => scatter(nq, &self.coords, &x[n..2 * n]),
-            TendonState::Compliant | TendonState::FiberLength => zero.clone(),
-        };
-        let kin = mb.kinematics_masked(&q, &qd, &zero, Some(&self.mask));
-        let path = m.path.at(mb, &kin, &q);
-        let f = match self.tendon {
-            TendonState::Rigid => m.rigid(x[2 * n], path.length(), path.lengthening_speed(&qd)).tendon_force,
-            TendonState::Compliant => x[n] * m.max_isometric_force(),
-            // The tension depends on the lengths only; activation and speed are placeholders.
-            TendonState::FiberLength => m.fiber_length_explicit(T::cst(1.0), path.length(), T::zero(), x[n]).tendon_force,
-        };
-        let grad = path.length_gradient();
-        for (j, &c) in self.coords.iter().enumerate() {
-            out[j] = f * grad[c];
-        }
+        with_workspace(|ws: &mut Workspace<T>| {
+            scatter_into(&mut ws.q, nq, &self.coords, &x[..n]);
+            zeros_into(&mut ws.zero, nq);
+            // Speeds matter only for the rigid tendon's force-velocity relation.
+            let speeds = match self.tendon {
+                TendonState::Rigid => n..2 * n,
+                TendonState::Compliant | TendonState::FiberLength => 0..0,
+            };
+            scatter_into(&mut ws.qd, nq, &self.coords, &x[speeds]);
+            mb.kinematics_masked_into(&ws.q, &ws.qd, &ws.zero, Some(&self.mask), &mut ws.kin);
+            let path = m.path.at(mb, &ws.kin, &ws.q);
+            let f = match self.tendon {
+                TendonState::Rigid => m.rigid(x[2 * n], path.length(), path.lengthening_speed(&ws.qd)).tendon_force,
+                TendonState::Compliant => x[n] * m.max_isometric_force(),
+                // The tension depends on the lengths only; activation and speed are placeholders.
+                TendonState::FiberLength => m.fiber_length_explicit(T::cst(1.0), path.length(), T::zero(), x[n]).tendon_force,
+            };
+            let grad = path.length_gradient();
+            for (j, &c) in self.coords.iter().enumerate() {
+                out[j] = f * grad[c];
+            }
+        });
     }
 }
 
@@ -110,11 +113,14 @@ impl VectorFn for CompliantMuscleBlock {
         let mb = &self.model.multibody;
         let m = &self.model.muscles[self.muscle];
         let nq = mb.nq();
-        let q = scatter(nq, &self.coords, &x[..n]);
-        let qd = scatter(nq, &self.coords, &x[n..2 * n]);
-        let kin = mb.kinematics_masked(&q, &qd, &vec![T::zero(); nq], Some(&self.mask));
-        let path = m.path.at(mb, &kin, &q);
-        let (l, v) = (path.length(), path.lengthening_speed(&qd));
+        let (l, v) = with_workspace(|ws: &mut Workspace<T>| {
+            scatter_into(&mut ws.q, nq, &self.coords, &x[..n]);
+            scatter_into(&mut ws.qd, nq, &self.coords, &x[n..2 * n]);
+            zeros_into(&mut ws.zero, nq);
+            mb.kinematics_masked_into(&ws.q, &ws.qd, &ws.zero, Some(&self.mask), &mut ws.kin);
+            let path = m.path.at(mb, &ws.kin, &ws.q);
+            (path.length(), path.lengthening_speed(&ws.qd))
+        });
         let a = x[2 * n];
         out[0] = match self.output {
             CompliantMuscleOutput::EquilibriumResidual => m.compliant_implicit(a, l, v, x[2 * n + 1], x[2 * n + 2]).equilibrium_residual,

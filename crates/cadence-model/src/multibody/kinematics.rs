@@ -54,19 +54,29 @@ impl Multibody {
     /// at zero and are skipped by [`Multibody::inverse_dynamics_with`]. Blocks that only read a
     /// few bodies use this to avoid computing the whole tree.
     pub fn kinematics_masked<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], mask: Option<&[bool]>) -> Kinematics<T> {
+        let mut k = Kinematics::empty();
+        self.kinematics_masked_into(q, qd, qdd, mask, &mut k);
+        k
+    }
+
+    /// [`Multibody::kinematics_masked`] into `k`, reusing its buffers (a workspace, see
+    /// [`crate::workspace`]): `k` is reset to the state a fresh computation starts from, so the
+    /// result is the same to the bit.
+    pub fn kinematics_masked_into<T: Real>(&self, q: &[T], qd: &[T], qdd: &[T], mask: Option<&[bool]>, k: &mut Kinematics<T>) {
         let nb = self.bodies.len();
         let naxes = *self.axis_start.last().unwrap();
-        let mut k = Kinematics {
-            pose: vec![Transform::identity(); nb],
-            omega: vec![Vec3::zero(); nb],
-            vel: vec![Vec3::zero(); nb],
-            alpha: vec![Vec3::zero(); nb],
-            acc: vec![Vec3::zero(); nb],
-            axis_dir: vec![Vec3::zero(); naxes],
-            axis_origin: vec![Vec3::zero(); naxes],
-            axis_slope: vec![T::zero(); naxes],
-            active: mask.map_or_else(|| vec![true; nb], |m| m.to_vec()),
-        };
+        refill(&mut k.pose, nb, Transform::identity());
+        for v in [&mut k.omega, &mut k.vel, &mut k.alpha, &mut k.acc] {
+            refill(v, nb, Vec3::zero());
+        }
+        refill(&mut k.axis_dir, naxes, Vec3::zero());
+        refill(&mut k.axis_origin, naxes, Vec3::zero());
+        refill(&mut k.axis_slope, naxes, T::zero());
+        k.active.clear();
+        match mask {
+            Some(m) => k.active.extend_from_slice(m),
+            None => k.active.resize(nb, true),
+        }
         for (j, joint) in self.joints.iter().enumerate() {
             if !k.active[joint.child] {
                 continue;
@@ -117,6 +127,28 @@ impl Multibody {
             k.vel[c] = v + w.cross(&r);
             k.acc[c] = a + al.cross(&r) + w.cross(&w.cross(&r));
         }
-        k
+    }
+}
+
+/// `v` as `n` copies of `x`, keeping its allocation.
+pub(crate) fn refill<X: Clone>(v: &mut Vec<X>, n: usize, x: X) {
+    v.clear();
+    v.resize(n, x);
+}
+
+impl<T> Kinematics<T> {
+    /// No bodies: a buffer for [`Multibody::kinematics_masked_into`].
+    pub fn empty() -> Self {
+        Kinematics {
+            pose: vec![],
+            omega: vec![],
+            vel: vec![],
+            alpha: vec![],
+            acc: vec![],
+            axis_dir: vec![],
+            axis_origin: vec![],
+            axis_slope: vec![],
+            active: vec![],
+        }
     }
 }

@@ -26,8 +26,10 @@ impl Multibody {
     pub fn point_jacobian<T: Real>(&self, k: &Kinematics<T>, body: usize, p: &Vec3<T>) -> Vec<Vec3<T>> {
         let x = self.point_position(k, body, p);
         let mut jac = vec![Vec3::zero(); self.nq()];
-        for b in self.ancestors(body) {
-            let j = self.body_joint[b].unwrap();
+        // Walk the ancestors (as `Multibody::ancestors`, without collecting them).
+        let mut b = body;
+        while let Some(j) = self.body_joint[b] {
+            b = self.joints[j].parent;
             for (i, ax) in self.joints[j].axes.iter().enumerate() {
                 let Some(c) = ax.coordinate else { continue };
                 let a = self.axis_start[j] + i;
