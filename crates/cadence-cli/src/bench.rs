@@ -322,3 +322,80 @@ pub fn bench_model(path: &std::path::Path, repeat: usize) -> std::process::ExitC
     println!("  full load / file read: {:.1}x", f_m / io_m.max(1e-9));
     std::process::ExitCode::SUCCESS
 }
+
+/// `cadence bench study <study.toml> [--data DIR] [--nodes N,N,...] [--json]`: run a study file's
+/// solver schedule (at each mesh size of `--nodes`, default the study's) and print, per stage,
+/// iterations, time and where it went.
+pub fn bench_study(path: &Path, data: Option<&Path>, nodes: &[usize], json: bool) -> ExitCode {
+    let base = match study::load(path, data) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(run::EXIT_BAD_INPUT);
+        }
+    };
+    let sizes: Vec<usize> = if nodes.is_empty() { vec![base.study.mesh.nodes] } else { nodes.to_vec() };
+    if let Some(&n) = sizes.iter().find(|&&n| !(study::NODES_MIN..=study::NODES_MAX).contains(&n)) {
+        eprintln!("error: --nodes {n} is out of range: expected integers in [{}, {}]", study::NODES_MIN, study::NODES_MAX);
+        return ExitCode::from(run::EXIT_BAD_INPUT);
+    }
+    #[derive(Serialize)]
+    struct Row {
+        nodes: usize,
+        variables: usize,
+        stages: Vec<cadence_studies::study::run::StageSummary>,
+        success: bool,
+    }
+    let mut rows = vec![];
+    if !json {
+        println!("cadence {} bench study {} ({} cores)", env!("CARGO_PKG_VERSION"), path.display(), cores());
+        println!(
+            "{:>6} {:>9}  {:<26} {:<14} {:>6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8}",
+            "nodes", "variables", "stage", "status", "iter", "time_s", "eval_s", "hessian_s", "jacobian_s", "solver_s", "ms/iter"
+        );
+    }
+    for &n in &sizes {
+        let mut l = base.clone();
+        l.study.mesh.nodes = n;
+        if l.study.mesh.warm_start_nodes.is_some_and(|w| w >= n) {
+            l.study.mesh.warm_start_nodes = None;
+        }
+        let r = match cadence_studies::study::run::run(&l, &mut cadence_studies::study::run::Quiet) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(run::EXIT_BAD_INPUT);
+            }
+        };
+        let row = Row { nodes: n, variables: r.solution.size.variables, stages: r.stages.clone(), success: r.solution.status.is_success() };
+        if !json {
+            for st in &row.stages {
+                let t = &st.timing;
+                println!(
+                    "{:>6} {:>9}  {:<26} {:<14} {:>6} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8.1}",
+                    n,
+                    row.variables,
+                    format!("{} ({} nodes), {}", st.mesh, st.nodes, st.hessian),
+                    st.status,
+                    st.iterations,
+                    t.total_s,
+                    t.evaluation_s,
+                    t.hessian_s,
+                    t.jacobian_s,
+                    t.solver_s,
+                    1e3 * t.total_s / st.iterations.max(1) as f64
+                );
+            }
+            let _ = std::io::stdout().flush();
+        }
+        rows.push(row);
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows).unwrap_or_default());
+    }
+    if rows.iter().all(|r| r.success) {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(run::EXIT_SOLVE_FAILED)
+    }
+}

@@ -22,6 +22,7 @@ Usage:
   cadence run <study.toml> [--out DIR] [--data DIR]
   cadence sweep <study.toml> [--out DIR] [--data DIR] [--cases A,B,...] [--resume]
   cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
+  cadence bench study <study.toml> [--data DIR] [--nodes N,N,...] [--json]
   cadence inspect <model.osim> [--strict]
   cadence help | --help | -h
   cadence --version
@@ -41,6 +42,10 @@ Commands:
           --resume skips the cases already finished in <out> with the same inputs (a
           case is finished when its summary.json is written, last). results.csv covers
           every finished case.
+  bench study <study.toml> [--data DIR] [--nodes N,N,...] [--json]
+          Run a study file's solver schedule at each mesh size of --nodes (default:
+          the study's) and print, per stage, iterations, time, the split between
+          evaluation (Hessian, Jacobian) and the solver, and the time per iteration.
   bench model <file.osim> [--repeat K]
           Time loading an OpenSim model (best and median of K runs, default 20).
   bench   Solve the built-in demo (the settings of examples/cycling.toml) at --nodes
@@ -135,6 +140,30 @@ fn cmd_run(args: &[String], sweep: bool) -> ExitCode {
 }
 
 fn cmd_bench(args: &[String]) -> ExitCode {
+    if args.first().map(String::as_str) == Some("study") {
+        // `cadence bench study <study.toml> [--data DIR] [--nodes N,N,...] [--json]`
+        let (mut file, mut data, mut nodes, mut json) = (None, None, vec![], false);
+        let mut it = args[1..].iter();
+        while let Some(a) = it.next() {
+            match a.as_str() {
+                "--data" => match value(&mut it, "--data") {
+                    Ok(v) => data = Some(PathBuf::from(v)),
+                    Err(e) => return usage_error(&e),
+                },
+                "--nodes" => match value(&mut it, "--nodes").and_then(|v| v.split(',').map(|n| number(n.trim(), "--nodes", 3)).collect::<Result<Vec<_>, _>>()) {
+                    Ok(v) => nodes = v,
+                    Err(e) => return usage_error(&e),
+                },
+                "--json" => json = true,
+                s if file.is_none() && !s.starts_with("--") => file = Some(PathBuf::from(s)),
+                s => return usage_error(&format!("unknown argument `{s}` for `cadence bench study`")),
+            }
+        }
+        return match file {
+            Some(f) => bench::bench_study(&f, data.as_deref(), &nodes, json),
+            None => usage_error("`cadence bench study` needs a study file: cadence bench study <study.toml> [--data DIR] [--nodes N,N,...] [--json]"),
+        };
+    }
     if args.first().map(String::as_str) == Some("model") {
         // `cadence bench model <file.osim> [--repeat K]`
         let mut file = None;

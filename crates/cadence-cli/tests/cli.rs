@@ -403,3 +403,30 @@ fn an_unusable_output_folder_is_refused_before_solving() {
     assert!(out.stderr.contains("cannot create the output folder"), "{}", out.stderr);
     assert!(!out.stdout.contains("iter"), "a solve started: {}", out.stdout);
 }
+
+/// `cadence bench study` runs a study file's schedule at the asked mesh sizes and reports each
+/// stage's iterations and time split.
+#[test]
+fn bench_study_reports_every_stage_at_every_mesh_size() {
+    let dir = scratch("bench_study");
+    let study = dir.join("s.toml");
+    std::fs::write(&study, "[mesh]\nnodes = 4\nscheme = \"backward-euler\"\n[solver]\nmax_iter = 2\n[polish]\nmax_iter = 1\n").unwrap();
+    let out = cadence(&["bench", "study", study.to_str().unwrap(), "--nodes", "4,5", "--json"]);
+    assert_eq!(out.code, 1, "not converged in 2 + 1 iterations\n{}\n{}", out.stdout, out.stderr);
+    let rows: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.iter().map(|r| r["nodes"].as_u64().unwrap()).collect::<Vec<_>>(), vec![4, 5]);
+    for r in rows {
+        let stages = r["stages"].as_array().unwrap();
+        assert_eq!(stages.len(), 2, "{r}");
+        assert_eq!(stages[0]["iterations"], 2);
+        assert_eq!(stages[1]["iterations"], 1);
+        for st in stages {
+            let t = &st["timing"];
+            assert!(t["total_s"].as_f64().unwrap() >= t["evaluation_s"].as_f64().unwrap(), "{t}");
+            assert!(t["hessian_s"].as_f64().unwrap() > 0.0, "{t}");
+        }
+    }
+    let out = cadence(&["bench", "study", study.to_str().unwrap(), "--nodes", "2"]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+}

@@ -51,6 +51,8 @@ pub struct StageSummary {
     pub iterations: usize,
     pub objective: f64,
     pub solve_time_s: f64,
+    /// Where the stage's time went (evaluation by kind, the solver's own work).
+    pub timing: super::summary::TimingJson,
 }
 
 /// What one study produced.
@@ -196,6 +198,7 @@ pub fn run(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<RunResult
             iterations: sol.iterations,
             objective: sol.objective,
             solve_time_s: sol.timing.total_s,
+            timing: (&sol.timing).into(),
         };
         observer.stage_end(&st);
         stages.push(st);
