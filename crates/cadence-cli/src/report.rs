@@ -1,7 +1,6 @@
 //! Self-contained HTML reports: inline SVG line plots (no scripts, no external files) and tables.
 
 use cadence_ocp::{Scheme, Trajectory};
-use cadence_studies::cycling::guess::trajectory_from_files;
 use cadence_studies::cycling::outputs::CyclingOutputs;
 use cadence_studies::cycling::CyclingProblem;
 use cadence_studies::study::run::RunResult;
@@ -164,20 +163,12 @@ td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}} th{{background:#
 // ---------------------------------------------------------------------------------------------
 // The report of a run: its summary and plots of its outputs over the crank cycle.
 
-/// The `[report]` overlay (a published solution) read with the problem's own names and
-/// evaluated with the same output blocks.
-pub fn overlay(study: &LoadedStudy, problem: &CyclingProblem) -> Result<Option<(String, CyclingOutputs, Trajectory)>, String> {
-    let r = &study.study.report;
-    match (&r.overlay_states, &r.overlay_controls) {
-        (Some(st), Some(ct)) => {
-            let traj = trajectory_from_files(problem.osim.as_ref(), &problem.model, &problem.vars, &problem.problem, false, st, ct, problem.task.duration())
-                .map_err(|e| format!("report.overlay_states / report.overlay_controls: {e}"))?;
-            // A file's rows are all mesh points; its averages are trapezoidal.
-            let outs = problem.outputs(&traj, Scheme::Trapezoidal, |_| true);
-            Ok(Some((r.overlay_label.clone().unwrap_or_else(|| "reference".into()), outs, traj)))
-        }
-        _ => Ok(None),
-    }
+/// The run's `[report]` overlay (read by the runner) evaluated with the same output blocks.
+pub fn overlay(study: &LoadedStudy, r: &RunResult) -> Option<(String, CyclingOutputs, Trajectory)> {
+    let traj = r.overlay.clone()?;
+    // A file's rows are all mesh points; its averages are trapezoidal.
+    let outs = r.problem.outputs(&traj, Scheme::Trapezoidal, |_| true);
+    Some((study.study.report.overlay_label.clone().unwrap_or_else(|| "reference".into()), outs, traj))
 }
 
 pub fn summary_html(s: &Summary) -> String {

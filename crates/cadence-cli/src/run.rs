@@ -7,7 +7,7 @@ use cadence_studies::study::run::{self, Observer, RunResult, Setup, StageSummary
 use cadence_studies::study::summary::{self, cores, group_terms, OutputLock, Summary};
 use cadence_studies::study::{self, sweep, LoadedStudy};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 
 /// Exit codes: 0 converged, 1 the solve failed (files are still written), 2 bad input or
@@ -100,14 +100,12 @@ fn writable(dir: &Path) -> Result<(), String> {
 
 /// Write one run's files (with its report.html) into `dir`.
 fn write_case(dir: &Path, study: &LoadedStudy, r: &RunResult, case: Option<&str>) -> Result<Summary, String> {
-    let overlay = report::overlay(study, &r.problem)?;
-    // The summary's own numbers go into the report, so it is made first with the file list it
-    // will have.
-    let files: Vec<(String, PathBuf)> = ["states.sto", "controls.sto", "outputs.csv", "iterations.csv", "report.html", "summary.json"].iter().map(|f| (f.to_string(), dir.join(f))).collect();
-    let s = summary::summary(study, r, case, &files);
+    let overlay = report::overlay(study, r);
     let title = format!("Cadence: {}", case.map(str::to_string).unwrap_or_else(|| study.path.display().to_string()));
-    let html = report::page(&title, &(report::summary_html(&s) + &report::plots_html(&r.problem, &[(String::from("Cadence"), r)], overlay.as_ref())));
-    summary::write_run(dir, study, r, case, &[("report.html", html)])
+    // The summary's own numbers go into the report.
+    summary::write_run(dir, study, r, case, &["report.html"], |s| {
+        vec![report::page(&title, &(report::summary_html(s) + &report::plots_html(&r.problem, &[(String::from("Cadence"), r)], overlay.as_ref())))]
+    })
 }
 
 fn print_result(s: &Summary, r: &RunResult) {
@@ -261,7 +259,7 @@ pub fn sweep(study_path: &Path, out: Option<&Path>, data: Option<&Path>, only: O
     let mut body = report::table(&table.0, &table.1);
     let ok: Vec<(String, &RunResult)> = cases.iter().zip(&results).filter_map(|((n, _), r)| r.as_ref().ok().map(|r| (n.clone(), r))).collect();
     if let Some((_, first)) = ok.first() {
-        let overlay = report::overlay(&base, &first.problem).ok().flatten();
+        let overlay = report::overlay(&base, first);
         body.push_str(&report::plots_html(&first.problem, &ok, overlay.as_ref()));
     }
     body.push_str("<p>Each case's own report.html, summary.json and trajectories are in its folder.</p>");

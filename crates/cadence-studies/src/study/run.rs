@@ -66,6 +66,8 @@ pub struct RunResult {
     pub stages: Vec<StageSummary>,
     /// Model and problem construction and the first transcription, before any solve.
     pub build_time_s: f64,
+    /// The `[report]` overlay (a published solution, for example), read with the problem's names.
+    pub overlay: Option<Trajectory>,
 }
 
 impl RunResult {
@@ -145,10 +147,13 @@ pub fn run(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<RunResult
     let (problem, mut tr) = build(study)?;
     // The report's overlay is read now, so that a broken file is found before the solve.
     let r = &s.report;
-    if let (Some(st), Some(ct)) = (&r.overlay_states, &r.overlay_controls) {
-        crate::cycling::guess::trajectory_from_files(problem.osim.as_ref(), &problem.model, &problem.vars, &problem.problem, false, st, ct, problem.task.duration())
-            .map_err(|e| format!("{}: report.overlay_states / report.overlay_controls: {e}", study.path.display()))?;
-    }
+    let overlay = match (&r.overlay_states, &r.overlay_controls) {
+        (Some(st), Some(ct)) => Some(
+            crate::cycling::guess::trajectory_from_files(problem.osim.as_ref(), &problem.model, &problem.vars, &problem.problem, false, st, ct, problem.task.duration())
+                .map_err(|e| format!("{}: report.overlay_states / report.overlay_controls: {e}", study.path.display()))?,
+        ),
+        _ => None,
+    };
     let build_time_s = t0.elapsed().as_secs_f64();
     let (scheme, nodes) = (s.mesh.scheme, s.mesh.nodes);
 
@@ -222,5 +227,5 @@ pub fn run(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<RunResult
         solution = run_stage(&next, opts, "full mesh", nodes, observer, Some(&mut log));
     }
     let outputs = problem.outputs(&solution.trajectory, scheme, |p| tr.is_mesh_point(p));
-    Ok(RunResult { problem, solution, outputs, log, stages, build_time_s })
+    Ok(RunResult { problem, solution, outputs, log, stages, build_time_s, overlay })
 }

@@ -272,17 +272,26 @@ impl Drop for OutputLock {
     }
 }
 
-/// Write the run's files into `dir` (created if missing), then `extra` (name, contents), then
-/// `summary.json` listing them all. Returns the summary.
-pub fn write_run(dir: &Path, study: &LoadedStudy, r: &RunResult, case: Option<&str>, extra: &[(&str, String)]) -> Result<Summary, String> {
+/// Write the run's files into `dir` (created if missing), then the files `extra_names` (their
+/// contents made by `extra` from the summary, which lists them), then `summary.json`. Returns
+/// the summary.
+pub fn write_run(
+    dir: &Path,
+    study: &LoadedStudy,
+    r: &RunResult,
+    case: Option<&str>,
+    extra_names: &[&str],
+    extra: impl FnOnce(&Summary) -> Vec<String>,
+) -> Result<Summary, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the output folder {}: {e}", dir.display()))?;
     // summary.json marks a finished run: the old one goes first, so a run killed while writing
     // never leaves new files under an old summary.
     let _ = std::fs::remove_file(dir.join("summary.json"));
     let mut names: Vec<&str> = vec!["states.sto", "controls.sto", "outputs.csv", "iterations.csv"];
-    names.extend(extra.iter().map(|(n, _)| *n));
+    names.extend(extra_names);
     names.push("summary.json");
     let files: Vec<(String, PathBuf)> = names.iter().map(|f| (f.to_string(), dir.join(f))).collect();
+    let summary = summary(study, r, case, &files);
     let traj = &r.solution.trajectory;
     for (k, (name, names, rows)) in [("states", &traj.state_names, &traj.states), ("controls", &traj.control_names, &traj.controls)].into_iter().enumerate() {
         let table = storage_table(name, &traj.time, names, rows);
@@ -290,10 +299,9 @@ pub fn write_run(dir: &Path, study: &LoadedStudy, r: &RunResult, case: Option<&s
     }
     write(&files[2].1, &csv(&r.outputs.labels, &r.outputs.rows))?;
     write(&files[3].1, &iterations_csv(&r.log))?;
-    for (k, (_, text)) in extra.iter().enumerate() {
+    for (k, text) in extra(&summary).iter().enumerate().take(extra_names.len()) {
         write(&files[4 + k].1, text)?;
     }
-    let summary = summary(study, r, case, &files);
     let json = serde_json::to_string_pretty(&summary).map_err(|e| format!("cannot encode summary.json: {e}"))?;
     write(&files[files.len() - 1].1, &(json + "\n"))?;
     Ok(summary)
