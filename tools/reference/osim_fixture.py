@@ -67,3 +67,17 @@ def load(path, forces=True, muscles_apply=True):
 def coordinates(model):
     cs = model.getCoordinateSet()
     return [cs.get(i) for i in range(cs.getSize())]
+
+
+def mid_range_pose(coords, rng):
+    """Every coordinate uniform in the middle half of its range (rotations clipped to +-pi
+    first): at the ends many muscles go slack (zero force, fibre clamped at its minimum
+    length), which tests little."""
+    import math
+    q = []
+    for c in coords:
+        lo, hi = c.getRangeMin(), c.getRangeMax()
+        if c.getMotionType() != osim.Coordinate.Translational:
+            lo, hi = max(lo, -math.pi), min(hi, math.pi)
+        q.append(rng.uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo)))
+    return q

@@ -53,7 +53,7 @@ import sys
 import numpy as np
 import opensim as osim
 
-from osim_fixture import FIXTURES, SHARED_MODELS, coordinates, load, run, write_fixture
+from osim_fixture import FIXTURES, mid_range_pose, SHARED_MODELS, coordinates, load, run, write_fixture
 
 # (fixture stem, model path, seed)
 MODELS = [(stem, path, 301 + i) for i, (stem, path) in enumerate(SHARED_MODELS)]
@@ -81,14 +81,7 @@ def set_fiber_length(muscle, state, value):
 
 def sample(coords, muscles, rng):
     t = rng.uniform(0.0, 1.9)
-    q = []
-    for c in coords:
-        lo, hi = c.getRangeMin(), c.getRangeMax()
-        if c.getMotionType() != osim.Coordinate.Translational:
-            lo, hi = max(lo, -math.pi), min(hi, math.pi)
-        # The middle half of the range: at the ends many muscles go slack (zero force, fibre
-        # clamped at its minimum length), which tests little.
-        q.append(rng.uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo)))
+    q = mid_range_pose(coords, rng)
     qd = rng.uniform(-SPEED, SPEED, len(coords))
     a = rng.uniform(0.05, 1.0, len(muscles))
     return t, np.array(q), qd, a

@@ -194,7 +194,12 @@ pub fn summary(m: &OsimModel) -> String {
 
     let _ = writeln!(o, "\nProbes: {}", m.probes.len());
     for p in &m.probes {
-        let _ = writeln!(o, "  Umberger2010MuscleMetabolicsProbe {:<24} (line {})", p.name, p.line);
+        let state = match (&p.disabled_by_opensim, p.enabled) {
+            (Some(why), _) => format!("  (left out: OpenSim disables it: {why})"),
+            (None, Some(false)) => "  (disabled)".to_string(),
+            (None, _) => String::new(),
+        };
+        let _ = writeln!(o, "  {:<34} {:<24} {} muscles  (line {}){state}", p.opensim_type, p.name, p.muscles.len(), p.line);
     }
     if !m.wrap_objects.is_empty() {
         let _ = writeln!(o, "\nWrap objects ({}): {}", m.wrap_objects.len(), m.wrap_objects.join(", "));

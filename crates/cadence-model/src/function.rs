@@ -59,6 +59,16 @@ impl CubicSpline {
         Ok(CubicSpline { x: x.to_vec(), y: y.to_vec(), b, c, d })
     }
 
+    /// Straight segments between the knots (OpenSim's `PiecewiseLinearFunction`); outside, the
+    /// end segments continue.
+    pub fn piecewise_linear(x: &[f64], y: &[f64]) -> Result<Self, String> {
+        check_knots(x, y)?;
+        let n = x.len();
+        let mut b: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i])).collect();
+        b.push(b[n - 2]);
+        Ok(CubicSpline { x: x.to_vec(), y: y.to_vec(), b, c: vec![0.0; n], d: vec![0.0; n] })
+    }
+
     /// Value, first and second derivative at `t`.
     pub fn eval<T: Real>(&self, t: T) -> (T, T, T) {
         let n = self.x.len();

@@ -7,6 +7,7 @@ pub mod crank;
 pub mod force;
 pub mod function;
 pub mod integrate;
+pub mod metabolics;
 pub mod model;
 pub mod multibody;
 pub mod muscle;

@@ -6,6 +6,7 @@ use crate::activation::ActivationDynamics;
 use crate::constraint::{CoordinateCoupler, WeldConstraint};
 use crate::crank::CrankLoad;
 use crate::force::ForceElement;
+use crate::metabolics::Metabolics;
 use crate::multibody::{Multibody, PointConstraint};
 use crate::muscle::millard::Millard2012Equilibrium;
 use crate::muscle::thelen::Thelen2003;
@@ -38,6 +39,22 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => m.max_isometric_force,
             MuscleModel::Millard2012(m) => m.max_isometric_force(),
             MuscleModel::Thelen2003(m) => m.max_isometric_force,
+        }
+    }
+    /// Optimal fibre length (m).
+    pub fn optimal_fiber_length(&self) -> f64 {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => m.optimal_fiber_length,
+            MuscleModel::Millard2012(m) => m.optimal_fiber_length(),
+            MuscleModel::Thelen2003(m) => m.optimal_fiber_length,
+        }
+    }
+    /// Maximal contraction velocity (optimal fibre lengths per second).
+    pub fn max_contraction_velocity(&self) -> f64 {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => m.max_contraction_velocity,
+            MuscleModel::Millard2012(m) => m.params().max_contraction_velocity,
+            MuscleModel::Thelen2003(m) => m.max_contraction_velocity,
         }
     }
     /// True when the tendon is compliant (the muscle then has a normalised tendon force state).
@@ -117,9 +134,17 @@ pub struct Model {
     pub coordinate_couplers: Vec<CoordinateCoupler>,
     /// Frames held together (OpenSim WeldConstraint).
     pub welds: Vec<WeldConstraint>,
+    /// Metabolic energy models over the muscles (OpenSim's metabolics probes); they compute
+    /// outputs and costs and do not act on the dynamics.
+    pub metabolics: Vec<Metabolics>,
 }
 
 impl Model {
+    /// Total mass of the bodies (kg), for the basal metabolic rate.
+    pub fn total_mass(&self) -> f64 {
+        self.multibody.bodies.iter().map(|b| b.mass).sum()
+    }
+
     pub fn muscle_index(&self, name: &str) -> Option<usize> {
         self.muscles.iter().position(|m| m.name == name)
     }
@@ -174,6 +199,12 @@ impl Model {
         }
         for w in &self.welds {
             w.validate(&self.multibody)?;
+        }
+        for (i, p) in self.metabolics.iter().enumerate() {
+            p.validate(&self.muscles)?;
+            if self.metabolics[..i].iter().any(|q| q.name == p.name) {
+                return Err(format!("two metabolics models are named '{}'", p.name));
+            }
         }
         Ok(())
     }

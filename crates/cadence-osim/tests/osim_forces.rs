@@ -228,3 +228,34 @@ fn unsupported_forces_and_wraps_are_named() {
     assert_eq!(e.line, Some(line_of(&missing, "<wrap_object>nothing")));
     assert!(e.to_string().contains("no wrap object 'nothing'"), "{e}");
 }
+
+/// The metabolics probe reaches the Model, with OpenSim's defaults for what the file leaves
+/// out; a probe OpenSim 4.6 would disable on connection (a muscle it names is missing, a
+/// slow-twitch ratio out of range) is left out with a warning that says why.
+#[test]
+fn metabolics_probes_reach_the_model_or_are_left_out_with_the_reason() {
+    use cadence_model::metabolics::{MetabolicModel, MuscleMass};
+    let Some(d) = common::shared_data() else { return };
+    let path = d.join("opensim-models/subject01_metabolics.osim");
+    let model = read(&path, WrapAlgorithm::Geodesic).to_model().unwrap();
+    assert_eq!(model.metabolics.len(), 1);
+    let p = &model.metabolics[0];
+    let MetabolicModel::Umberger2010(u) = &p.model else { panic!("not Umberger") };
+    assert_eq!((u.aerobic_factor, u.basal_rate_on, u.forbid_negative_total_power, u.use_bhargava_recruitment_model), (1.5, false, true, true));
+    assert_eq!(p.muscles.len(), 18);
+    let soleus = p.muscles.iter().find(|m| model.muscles[m.muscle].name == "soleus_r").unwrap();
+    assert_eq!((soleus.ratio_slow_twitch_fibers, soleus.mass), (0.8, MuscleMass::FromForce { specific_tension: 0.25e6, density: 1059.7 }));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let options = ReadOptions::default();
+    for (from, to, why) in [
+        ("MetabolicMuscleParameter name=\"soleus_r\"", "MetabolicMuscleParameter name=\"soleus_x\"", "no muscle of this name"),
+        ("<ratio_slow_twitch_fibers>0.80000000000000004</ratio_slow_twitch_fibers>", "<ratio_slow_twitch_fibers>1.2</ratio_slow_twitch_fibers>", "ratio_slow_twitch_fibers must be in [0, 1]"),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let m = cadence_osim::parse_osim(&text.replacen(from, to, 1), &path, &options).unwrap();
+        assert!(!m.probes[0].active());
+        let w = m.report.warnings.iter().find(|n| n.note.contains(why)).unwrap_or_else(|| panic!("no warning '{why}'"));
+        assert!(w.note.contains("OpenSim 4.6 disables probe 'metabolics'"), "{}", w.note);
+        assert!(m.to_model().unwrap().metabolics.is_empty());
+    }
+}

@@ -434,6 +434,7 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
         forces,
         coordinate_couplers: vec![],
         welds: vec![],
+        metabolics: vec![],
     };
     model.validate()?;
     let layout = BikeRiderLayout {

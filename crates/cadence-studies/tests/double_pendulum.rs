@@ -45,6 +45,7 @@ fn swing_up_matches_moco() {
         forces: vec![],
         coordinate_couplers: vec![],
         welds: vec![],
+        metabolics: vec![],
     });
     let acts = (0..2)
         .map(|c| TaskActuator { name: format!("tau{}", c + 1), coordinate: c, optimal_force: 1.0, control_bounds: [-100.0, 100.0] })

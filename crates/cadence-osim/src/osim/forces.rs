@@ -25,6 +25,7 @@ use cadence_model::force::{
 };
 use cadence_model::activation::{ActivationDynamics, DEFAULT_ACTIVATION_TIME_CONSTANT, DEFAULT_DEACTIVATION_TIME_CONSTANT, DEFAULT_TANH_SMOOTHING};
 use cadence_model::function::Function1;
+use cadence_model::metabolics::Metabolics;
 use cadence_model::model::{Muscle, MuscleModel};
 use cadence_model::muscle::curves::{ActiveForceLengthCurve, FiberForceLengthCurve, ForceVelocityCurve, TendonForceLengthCurve};
 use cadence_model::muscle::millard::{Millard2012Equilibrium, Millard2012EquilibriumParams};
@@ -267,37 +268,142 @@ pub struct OsimForce {
     pub applies_force: bool,
 }
 
-/// OpenSim's `Umberger2010MuscleMetabolicsProbe` parameters (computation not implemented yet);
-/// `None` = OpenSim's default.
+/// A metabolics probe of the ProbeSet (`Umberger2010MuscleMetabolicsProbe` or
+/// `Bhargava2004MuscleMetabolicsProbe`) as the file gives it; `None` = absent, i.e. OpenSim's
+/// default. [`MetabolicsProbe::to_metabolics`] makes the `cadence_model` probe.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Umberger2010Probe {
+pub struct MetabolicsProbe {
     pub name: String,
+    /// `Umberger2010MuscleMetabolicsProbe` or `Bhargava2004MuscleMetabolicsProbe`.
+    pub opensim_type: String,
     pub line: usize,
     pub enabled: Option<bool>,
     pub probe_operation: Option<String>,
+    /// Scales the probe's output (`Probe::gain`), not the rates.
+    pub gain: Option<f64>,
+    /// Umberger 2010 only.
     pub activation_maintenance_rate_on: Option<bool>,
+    /// Bhargava 2004 only.
+    pub activation_rate_on: Option<bool>,
+    /// Bhargava 2004 only.
+    pub maintenance_rate_on: Option<bool>,
     pub shortening_rate_on: Option<bool>,
     pub basal_rate_on: Option<bool>,
     pub mechanical_work_rate_on: Option<bool>,
     pub enforce_minimum_heat_rate_per_muscle: Option<bool>,
-    pub scaling_factor: Option<f64>,
+    /// Umberger 2010 only.
     pub aerobic_factor: Option<f64>,
     pub basal_coefficient: Option<f64>,
     pub basal_exponent: Option<f64>,
     pub muscle_effort_scaling_factor: Option<f64>,
+    /// Umberger 2010 only.
+    pub use_bhargava_recruitment_model: Option<bool>,
+    pub include_negative_mechanical_work: Option<bool>,
+    pub forbid_negative_total_power: Option<bool>,
+    /// Bhargava 2004 only.
+    pub use_force_dependent_shortening_prop_constant: Option<bool>,
+    /// Bhargava 2004 only: `normalized_fiber_length_dependence_on_maintenance_rate`.
+    pub fiber_length_dependence: Option<Function1>,
     pub report_total_metabolics_only: Option<bool>,
-    pub muscles: Vec<UmbergerMuscle>,
+    pub muscles: Vec<MetabolicsMuscle>,
+    /// Why OpenSim 4.6 would disable the probe when connecting it to the model (a muscle it names
+    /// is missing, or a parameter is out of range), if it would.
+    pub disabled_by_opensim: Option<String>,
 }
 
+/// One muscle's entry of a probe's MetabolicMuscleParameterSet.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct UmbergerMuscle {
+pub struct MetabolicsMuscle {
     /// The muscle's name.
     pub name: String,
+    pub line: usize,
     pub ratio_slow_twitch_fibers: Option<f64>,
     pub use_provided_muscle_mass: Option<bool>,
     pub provided_muscle_mass: Option<f64>,
     pub specific_tension: Option<f64>,
     pub density: Option<f64>,
+    /// Bhargava 2004 only (W/kg).
+    pub activation_constant_slow_twitch: Option<f64>,
+    pub activation_constant_fast_twitch: Option<f64>,
+    pub maintenance_constant_slow_twitch: Option<f64>,
+    pub maintenance_constant_fast_twitch: Option<f64>,
+}
+
+const PROBE_TYPES: [&str; 2] = ["Umberger2010MuscleMetabolicsProbe", "Bhargava2004MuscleMetabolicsProbe"];
+
+impl MetabolicsProbe {
+    /// True when OpenSim 4.6 computes this probe: enabled, and not disabled on connection.
+    pub fn active(&self) -> bool {
+        self.enabled != Some(false) && self.disabled_by_opensim.is_none()
+    }
+
+    /// The probe as `cadence_model` computes it, over `muscles` (the model's muscles, found by
+    /// name), with OpenSim 4.6's defaults for what the file leaves out. An entry whose muscle
+    /// is not in `muscles` (a muscle that applies no force) is left out.
+    pub fn to_metabolics(&self, muscles: &[Muscle]) -> Result<Metabolics, String> {
+        use cadence_model::metabolics as mb;
+        let model = if self.opensim_type == PROBE_TYPES[0] {
+            let d = mb::Umberger2010::default();
+            mb::MetabolicModel::Umberger2010(mb::Umberger2010 {
+                activation_maintenance_rate_on: self.activation_maintenance_rate_on.unwrap_or(d.activation_maintenance_rate_on),
+                shortening_rate_on: self.shortening_rate_on.unwrap_or(d.shortening_rate_on),
+                basal_rate_on: self.basal_rate_on.unwrap_or(d.basal_rate_on),
+                mechanical_work_rate_on: self.mechanical_work_rate_on.unwrap_or(d.mechanical_work_rate_on),
+                enforce_minimum_heat_rate_per_muscle: self.enforce_minimum_heat_rate_per_muscle.unwrap_or(d.enforce_minimum_heat_rate_per_muscle),
+                aerobic_factor: self.aerobic_factor.unwrap_or(d.aerobic_factor),
+                basal_coefficient: self.basal_coefficient.unwrap_or(d.basal_coefficient),
+                basal_exponent: self.basal_exponent.unwrap_or(d.basal_exponent),
+                muscle_effort_scaling_factor: self.muscle_effort_scaling_factor.unwrap_or(d.muscle_effort_scaling_factor),
+                use_bhargava_recruitment_model: self.use_bhargava_recruitment_model.unwrap_or(d.use_bhargava_recruitment_model),
+                include_negative_mechanical_work: self.include_negative_mechanical_work.unwrap_or(d.include_negative_mechanical_work),
+                forbid_negative_total_power: self.forbid_negative_total_power.unwrap_or(d.forbid_negative_total_power),
+            })
+        } else {
+            let d = mb::Bhargava2004::default();
+            let curve = match &self.fiber_length_dependence {
+                None => d.fiber_length_dependence.clone(),
+                Some(Function1::Spline(s)) if s.c.iter().chain(&s.d).all(|v| *v == 0.0) => s.clone(),
+                Some(_) => return Err("normalized_fiber_length_dependence_on_maintenance_rate must be a PiecewiseLinearFunction".into()),
+            };
+            mb::MetabolicModel::Bhargava2004(mb::Bhargava2004 {
+                activation_rate_on: self.activation_rate_on.unwrap_or(d.activation_rate_on),
+                maintenance_rate_on: self.maintenance_rate_on.unwrap_or(d.maintenance_rate_on),
+                shortening_rate_on: self.shortening_rate_on.unwrap_or(d.shortening_rate_on),
+                basal_rate_on: self.basal_rate_on.unwrap_or(d.basal_rate_on),
+                mechanical_work_rate_on: self.mechanical_work_rate_on.unwrap_or(d.mechanical_work_rate_on),
+                enforce_minimum_heat_rate_per_muscle: self.enforce_minimum_heat_rate_per_muscle.unwrap_or(d.enforce_minimum_heat_rate_per_muscle),
+                fiber_length_dependence: curve,
+                use_force_dependent_shortening_prop_constant: self
+                    .use_force_dependent_shortening_prop_constant
+                    .unwrap_or(d.use_force_dependent_shortening_prop_constant),
+                basal_coefficient: self.basal_coefficient.unwrap_or(d.basal_coefficient),
+                basal_exponent: self.basal_exponent.unwrap_or(d.basal_exponent),
+                muscle_effort_scaling_factor: self.muscle_effort_scaling_factor.unwrap_or(d.muscle_effort_scaling_factor),
+                include_negative_mechanical_work: self.include_negative_mechanical_work.unwrap_or(d.include_negative_mechanical_work),
+                forbid_negative_total_power: self.forbid_negative_total_power.unwrap_or(d.forbid_negative_total_power),
+            })
+        };
+        let mut out = Metabolics { name: self.name.clone(), model, muscles: vec![] };
+        for e in &self.muscles {
+            let Some(k) = muscles.iter().position(|m| m.name == e.name) else { continue };
+            let mut p = mb::MetabolicMuscle::new(k, e.ratio_slow_twitch_fibers.unwrap_or(0.5));
+            p.mass = if e.use_provided_muscle_mass == Some(true) {
+                mb::MuscleMass::Provided(e.provided_muscle_mass.unwrap_or(f64::NAN))
+            } else {
+                mb::MuscleMass::FromForce {
+                    specific_tension: e.specific_tension.unwrap_or(mb::DEFAULT_SPECIFIC_TENSION),
+                    density: e.density.unwrap_or(mb::DEFAULT_DENSITY),
+                }
+            };
+            let set = |v: &mut f64, o: Option<f64>| *v = o.unwrap_or(*v);
+            set(&mut p.activation_constant_slow_twitch, e.activation_constant_slow_twitch);
+            set(&mut p.activation_constant_fast_twitch, e.activation_constant_fast_twitch);
+            set(&mut p.maintenance_constant_slow_twitch, e.maintenance_constant_slow_twitch);
+            set(&mut p.maintenance_constant_fast_twitch, e.maintenance_constant_fast_twitch);
+            out.muscles.push(p);
+        }
+        Ok(out)
+    }
 }
 
 /// What the ForceSet and ProbeSet hold.
@@ -305,7 +411,7 @@ pub struct UmbergerMuscle {
 pub struct Forces {
     pub muscles: Vec<OsimMuscle>,
     pub forces: Vec<OsimForce>,
-    pub probes: Vec<Umberger2010Probe>,
+    pub probes: Vec<MetabolicsProbe>,
 }
 
 const MUSCLE_TYPES: [&str; 3] = ["Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFregly2016Muscle"];
@@ -426,8 +532,8 @@ pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType],
     }
     for node in Xml::child(ctx.model, "ProbeSet").into_iter().flat_map(set_objects) {
         let tag = node.tag_name().name();
-        if tag == "Umberger2010MuscleMetabolicsProbe" {
-            out.probes.push(read_umberger(x, node, &out.muscles, report)?);
+        if PROBE_TYPES.contains(&tag) {
+            out.probes.push(read_metabolics(x, node, &out.muscles, report)?);
         } else {
             report.ignored.push(Note {
                 element: tag.into(),
@@ -689,43 +795,96 @@ fn smooth_contact<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: 
     })
 }
 
-fn read_umberger(x: &Xml, node: N, muscles: &[OsimMuscle], report: &mut Report) -> Result<Umberger2010Probe, Error> {
-    let mut p = Umberger2010Probe {
-        name: node.attribute("name").unwrap_or("").to_string(),
+fn read_metabolics(x: &Xml, node: N, muscles: &[OsimMuscle], report: &mut Report) -> Result<MetabolicsProbe, Error> {
+    let name = node.attribute("name").unwrap_or("").to_string();
+    let mut p = MetabolicsProbe {
+        name: name.clone(),
+        opensim_type: node.tag_name().name().to_string(),
         line: x.line(node),
         enabled: opt_bool(x, node, "enabled")?,
         probe_operation: Xml::text(node, "probe_operation").map(str::to_string),
+        gain: opt_f64(x, node, "gain")?,
         activation_maintenance_rate_on: opt_bool(x, node, "activation_maintenance_rate_on")?,
+        activation_rate_on: opt_bool(x, node, "activation_rate_on")?,
+        maintenance_rate_on: opt_bool(x, node, "maintenance_rate_on")?,
         shortening_rate_on: opt_bool(x, node, "shortening_rate_on")?,
         basal_rate_on: opt_bool(x, node, "basal_rate_on")?,
         mechanical_work_rate_on: opt_bool(x, node, "mechanical_work_rate_on")?,
         enforce_minimum_heat_rate_per_muscle: opt_bool(x, node, "enforce_minimum_heat_rate_per_muscle")?,
-        scaling_factor: opt_f64(x, node, "scaling_factor")?,
         aerobic_factor: opt_f64(x, node, "aerobic_factor")?,
         basal_coefficient: opt_f64(x, node, "basal_coefficient")?,
         basal_exponent: opt_f64(x, node, "basal_exponent")?,
         muscle_effort_scaling_factor: opt_f64(x, node, "muscle_effort_scaling_factor")?,
+        use_bhargava_recruitment_model: opt_bool(x, node, "use_Bhargava_recruitment_model")?,
+        include_negative_mechanical_work: opt_bool(x, node, "include_negative_mechanical_work")?,
+        forbid_negative_total_power: opt_bool(x, node, "forbid_negative_total_power")?,
+        use_force_dependent_shortening_prop_constant: opt_bool(x, node, "use_force_dependent_shortening_prop_constant")?,
+        fiber_length_dependence: super::functions::function_property(x, node, "normalized_fiber_length_dependence_on_maintenance_rate")?,
         report_total_metabolics_only: opt_bool(x, node, "report_total_metabolics_only")?,
         muscles: vec![],
+        disabled_by_opensim: None,
     };
+    if let Some(op) = &p.probe_operation {
+        const OPS: [&str; 7] = ["value", "integrate", "differentiate", "minimum", "minabs", "maximum", "maxabs"];
+        if !OPS.contains(&op.as_str()) {
+            let c = Xml::child(node, "probe_operation").expect("read above");
+            return Err(x.err_in(node, c, format!("probe_operation must be one of {}, found '{op}'", OPS.join(", "))));
+        }
+    }
     let set = Xml::elements(node).find(|c| c.tag_name().name().ends_with("MetabolicMuscleParameterSet"));
     for m in set.into_iter().flat_map(set_objects) {
-        let name = x.name(m)?.to_string();
-        if !muscles.iter().any(|mu| mu.name == name) {
-            report.warnings.push(Note {
-                element: m.tag_name().name().into(),
-                name: name.clone(),
-                line: x.line(m),
-                note: "no muscle of this name in the ForceSet (OpenSim ignores the entry)".into(),
-            });
-        }
-        p.muscles.push(UmbergerMuscle {
-            name,
+        let e = MetabolicsMuscle {
+            name: x.name(m)?.to_string(),
+            line: x.line(m),
             ratio_slow_twitch_fibers: opt_f64(x, m, "ratio_slow_twitch_fibers")?,
             use_provided_muscle_mass: opt_bool(x, m, "use_provided_muscle_mass")?,
             provided_muscle_mass: opt_f64(x, m, "provided_muscle_mass")?,
             specific_tension: opt_f64(x, m, "specific_tension")?,
             density: opt_f64(x, m, "density")?,
+            activation_constant_slow_twitch: opt_f64(x, m, "activation_constant_slow_twitch")?,
+            activation_constant_fast_twitch: opt_f64(x, m, "activation_constant_fast_twitch")?,
+            maintenance_constant_slow_twitch: opt_f64(x, m, "maintenance_constant_slow_twitch")?,
+            maintenance_constant_fast_twitch: opt_f64(x, m, "maintenance_constant_fast_twitch")?,
+        };
+        // What OpenSim 4.6 checks when it connects the probe: each failure disables the whole
+        // probe (with a warning), so Cadence leaves the probe out of the model and says why.
+        let ratio = e.ratio_slow_twitch_fibers.unwrap_or(0.5);
+        let problem = match muscles.iter().find(|mu| mu.name == e.name) {
+            None => Some("no muscle of this name in the ForceSet".to_string()),
+            Some(_) if !(0.0..=1.0).contains(&ratio) => Some(format!("ratio_slow_twitch_fibers must be in [0, 1], found {ratio}")),
+            Some(_) if e.use_provided_muscle_mass == Some(true) => match e.provided_muscle_mass {
+                Some(kg) if kg > 0.0 => None,
+                other => Some(format!("use_provided_muscle_mass is true but provided_muscle_mass is {other:?}, not a positive number (kg)")),
+            },
+            Some(_) => match (e.specific_tension.unwrap_or(1.0), e.density.unwrap_or(1.0)) {
+                (t, d) if t > 0.0 && d > 0.0 => None,
+                (t, d) => Some(format!("specific_tension ({t}) and density ({d}) must be positive")),
+            },
+        };
+        if let Some(why) = problem {
+            report.warnings.push(Note {
+                element: m.tag_name().name().into(),
+                name: e.name.clone(),
+                line: e.line,
+                note: format!("{why}: OpenSim 4.6 disables probe '{name}', so Cadence leaves it out"),
+            });
+            p.disabled_by_opensim.get_or_insert(format!("muscle '{}': {why}", e.name));
+        } else if let Some(mu) = muscles.iter().find(|mu| mu.name == e.name && !mu.applies_force) {
+            report.warnings.push(Note {
+                element: m.tag_name().name().into(),
+                name: mu.name.clone(),
+                line: e.line,
+                note: format!("the muscle applies no force, so it is not in the model and probe '{name}' leaves it out (OpenSim counts it)"),
+            });
+        }
+        p.muscles.push(e);
+    }
+    if p.enabled == Some(false) {
+        report.ignored.push(Note {
+            element: p.opensim_type.clone(),
+            name: name.clone(),
+            line: p.line,
+            note: "disabled probe: not in the model".into(),
         });
     }
     Ok(p)

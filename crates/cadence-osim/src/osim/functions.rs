@@ -150,11 +150,7 @@ pub fn simm_spline(x: &[f64], y: &[f64]) -> Result<CubicSpline, String> {
 
 /// Straight segments between the knots; outside, the end segments continue.
 pub fn piecewise_linear(x: &[f64], y: &[f64]) -> Result<CubicSpline, String> {
-    check_knots(x, y)?;
-    let n = x.len();
-    let mut b: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i])).collect();
-    b.push(b[n - 2]);
-    Ok(CubicSpline { x: x.to_vec(), y: y.to_vec(), b, c: vec![0.0; n], d: vec![0.0; n] })
+    CubicSpline::piecewise_linear(x, y)
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ pub mod report;
 mod xml;
 
 pub use constraints::{ConstraintKind, OsimConstraint};
-pub use forces::{MillardParams, MuscleParams, OsimForce, OsimMuscle, ThelenParams, Umberger2010Probe};
+pub use forces::{MillardParams, MuscleParams, OsimForce, OsimMuscle, ThelenParams, MetabolicsMuscle, MetabolicsProbe};
 pub use joints::MotionType;
 pub use report::{Note, Report};
 
@@ -94,8 +94,8 @@ pub struct OsimModel {
     /// The other forces of the ForceSet.
     pub forces: Vec<OsimForce>,
     pub constraints: Vec<OsimConstraint>,
-    /// Metabolics probes of the ProbeSet (parameters only).
-    pub probes: Vec<Umberger2010Probe>,
+    /// Metabolics probes of the ProbeSet (Umberger 2010, Bhargava 2004), as the file gives them.
+    pub probes: Vec<MetabolicsProbe>,
     /// Names of the wrap objects on the bodies, in file order.
     pub wrap_objects: Vec<String>,
     pub report: Report,
@@ -356,7 +356,12 @@ impl OsimModel {
             forces: self.forces.iter().filter(|f| f.applies_force).map(|f| f.element.clone()).collect(),
             coordinate_couplers: vec![],
             welds: vec![],
+            metabolics: vec![],
         };
+        for p in self.probes.iter().filter(|p| p.active()) {
+            let m = p.to_metabolics(&model.muscles).map_err(|e| Error::new(&self.file, Some(p.line), Some(format!("<{} name=\"{}\">", p.opensim_type, p.name)), e))?;
+            model.metabolics.push(m);
+        }
         for c in self.constraints.iter().filter(|c| c.enforced) {
             match &c.kind {
                 ConstraintKind::Point(p) => model.constraints.push(p.clone()),
