@@ -186,6 +186,12 @@ pub fn summary_html(s: &Summary) -> String {
     rows.extend([
         vec!["average crank power".into(), format!("{:.2} W", s.average_power_w)],
         vec!["average cadence".into(), format!("{:.2} rpm", s.average_cadence_rpm)],
+    ]);
+    if let Some(m) = &s.metabolics {
+        rows.push(vec!["metabolic rate".into(), format!("{:.1} W ({:.2} W/kg, basal {:.1} W; {})", m.average_total_w, m.average_total_w_per_kg, m.basal_w, m.model)]);
+        rows.push(vec!["gross efficiency".into(), format!("{:.1} %", 100.0 * m.gross_efficiency)]);
+    }
+    rows.extend([
         vec!["max constraint violation".into(), format!("{:.2e} ({})", s.max_violation, s.worst_constraint)],
         vec!["solve time".into(), format!("{:.2} s ({} cores)", s.solve_time_s, s.cores)],
         vec!["mesh".into(), format!("{} nodes, {}", s.nodes, s.scheme)],

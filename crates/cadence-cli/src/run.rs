@@ -124,6 +124,10 @@ fn print_result(s: &Summary, r: &RunResult) {
     }
     row("average crank power", format!("{:.2} W", s.average_power_w));
     row("average cadence", format!("{:.2} rpm", s.average_cadence_rpm));
+    if let Some(m) = &s.metabolics {
+        row("metabolic rate", format!("{:.1} W ({:.2} W/kg, basal {:.1} W; {})", m.average_total_w, m.average_total_w_per_kg, m.basal_w, m.model));
+        row("gross efficiency", format!("{:.1} % (mean crank power / mean metabolic rate)", 100.0 * m.gross_efficiency));
+    }
     row("max constraint violation", format!("{:.2e} ({})", s.max_violation, s.worst_constraint));
     let t = &r.solution.timing;
     row("solve time", format!("{:.2} s (last stage: evaluation {:.2} s, solver {:.2} s), {} cores", s.solve_time_s, t.evaluation_s(), t.solver_s, s.cores));

@@ -265,6 +265,9 @@ pub struct BikeRiderLayout {
     /// Pedal spindle in the crank frame, per side.
     pub spindle_in_crank: [[f64; 3]; 2],
     pub pedal_spring_stiffness: Option<f64>,
+    /// The rider's whole-body mass (`mass_kg`), of which the model's bodies carry only part
+    /// (41 kg of 75): the basal metabolic rate and rates per kg use it.
+    pub body_mass_kg: f64,
 }
 
 /// Build the model and its layout.
@@ -445,6 +448,7 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
         cleat_in_calcn: cleat,
         spindle_in_crank: spindle,
         pedal_spring_stiffness: (params.pedal == PedalConnection::Spring).then_some(params.pedal_spring_stiffness),
+        body_mass_kg: params.mass_kg,
     };
     Ok((model, layout))
 }

@@ -15,6 +15,7 @@ use crate::bike_rider::BikeRiderLayout;
 use crate::formulation::{self, TaskActuator, ExplicitOptions, ImplicitOptions, VariableLayout};
 use crate::goals::average_power::add_average_power;
 use crate::goals::effort::EffortGoal;
+use crate::goals::metabolics::MetabolicsSpec;
 use crate::goals::outputs::{angle_unit, resolve};
 use crate::goals::periodic::add_periodic;
 use crate::goals::tracking::{tracking_cost, TrackingBlock, TrackingGoal};
@@ -123,6 +124,8 @@ pub struct CyclingTask {
     /// Outputs that follow reference series (`[[task.tracking]]`).
     pub tracking: Vec<TrackingGoal>,
     pub guess: GuessSpec,
+    /// Report the metabolic rate (`[task.metabolics]`).
+    pub metabolics: Option<MetabolicsSpec>,
 }
 
 impl Default for CyclingTask {
@@ -146,6 +149,7 @@ impl Default for CyclingTask {
             defect_scale: DefectScale::default(),
             tracking: vec![],
             guess: GuessSpec::default(),
+            metabolics: None,
         }
     }
 }
@@ -255,6 +259,8 @@ pub struct CyclingProblem {
     /// What the model source warned about (for example an OpenSim element read only in part),
     /// for the run's output and summary.json.
     pub warnings: Vec<String>,
+    /// The metabolics probe `[task.metabolics]` resolved to.
+    pub metabolics: Option<cadence_model::metabolics::Metabolics>,
 }
 
 /// Glob match: `*` any run of characters, `?` exactly one.
@@ -274,7 +280,7 @@ fn glob(pattern: &str, name: &str) -> bool {
 pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, String> {
     task.validate()?;
     let LoadedModel { mut model, osim, rider } = loaded;
-    let warnings: Vec<String> = match &osim {
+    let mut warnings: Vec<String> = match &osim {
         Some(o) => o.report.unsupported.iter().map(|n| format!("unsupported: {n}")).chain(o.report.warnings.iter().map(|n| n.to_string())).collect(),
         None => vec![],
     };
@@ -292,6 +298,14 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
             }
         }
     }
+    let metabolics = match &task.metabolics {
+        Some(spec) => {
+            let (probe, w) = spec.resolve(&model)?;
+            warnings.extend(w);
+            Some(probe)
+        }
+        None => None,
+    };
     let model = Arc::new(model);
     let t_end = task.duration();
     let isokinetic = task.isokinetic();
@@ -385,7 +399,7 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
         problem.costs.push(cost);
         tracked.push(Tracked { goal: g.clone(), block: Arc::new(TrackingBlock { model: model.clone(), kind }), inputs, reference });
     }
-    let mut cp = CyclingProblem { model, osim, rider, vars, problem, guess: Trajectory::default(), task: task.clone(), crank, tracked, warnings };
+    let mut cp = CyclingProblem { model, osim, rider, vars, problem, guess: Trajectory::default(), task: task.clone(), crank, tracked, warnings, metabolics };
     cp.guess = guess::initial_guess(&cp)?;
     Ok(cp)
 }

@@ -1,10 +1,13 @@
 //! The outputs of a cycling solve, per point (`outputs.csv`) and averaged: crank angle,
 //! cadence, crank power, the built-in rider's pedal forces and angles, every tracked output with
-//! its reference mean and SD, every coordinate, every muscle's tendon force.
+//! its reference mean and SD, every coordinate, every muscle's tendon force; with
+//! `[task.metabolics]` the metabolic rate in total (W, W/kg) and per muscle, and its averages
+//! with the gross efficiency.
 
 use super::CyclingProblem;
 use crate::formulation::VariableLayout;
 use crate::goals::average_power::CrankPowerBlock;
+use crate::goals::metabolics::{model_name, muscle_output, point_rates, MetabolicsSummary};
 use cadence_model::ad;
 use cadence_model::force::ForceElement;
 use cadence_model::model::Model;
@@ -26,6 +29,8 @@ pub struct CyclingOutputs {
     pub average_cadence_rpm: f64,
     /// What the solution does that deserves a look (passive structures far beyond their range).
     pub warnings: Vec<String>,
+    /// Averages of the metabolic rate, with `[task.metabolics]`.
+    pub metabolics: Option<MetabolicsSummary>,
 }
 
 /// Passive fibre force above this many times the maximal isometric force is warned about: the
@@ -41,22 +46,6 @@ pub struct TrackingFit {
     pub points: usize,
     /// Points where `|y - mean| > sd`.
     pub points_outside_one_sd: usize,
-}
-
-/// Elastic passive fibre force (N) of muscle `m` at one point's states (the fibre length follows
-/// from the tendon state; its rate does not change the elastic force).
-fn passive_fiber_force(model: &Model, vars: &VariableLayout, m: usize, s: &[f64], path: &ResolvedPath<f64>, qd: &[f64]) -> f64 {
-    let muscle = &model.muscles[m];
-    let (l, v) = (path.length(), path.lengthening_speed(qd));
-    let a = s[vars.a[m]];
-    let out = if let Some(lm) = vars.fiber_length.get(m).copied().flatten() {
-        muscle.fiber_length_explicit(a, l, v, s[lm])
-    } else if let Some(ft) = vars.ft.get(m).copied().flatten() {
-        muscle.compliant_implicit(a, l, v, s[ft], 0.0)
-    } else {
-        muscle.rigid(a, l, v)
-    };
-    out.passive_fiber_force
 }
 
 /// Tendon force (N) of muscle `m` at one point's states, from whichever tendon state the layout
@@ -102,6 +91,16 @@ impl CyclingProblem {
         for m in &model.muscles {
             labels.push(format!("{}_tendon_force_N", m.name));
         }
+        // Whole-body mass: the built-in rider's mass_kg (its model's bodies carry only part
+        // of it), else the model's bodies (OpenSim's calcSystemMass, as its probes use).
+        let body_mass = self.rider.as_ref().map_or_else(|| model.total_mass(), |r| r.body_mass_kg);
+        if let Some(probe) = &self.metabolics {
+            labels.extend(["metabolic_rate_W".to_string(), "metabolic_rate_W_per_kg".to_string()]);
+            labels.extend(probe.muscles.iter().map(|p| format!("{}_metabolic_rate_W", model.muscles[p.muscle].name)));
+        }
+        // Per point: total metabolic rate, its four parts summed over the muscles, each muscle's.
+        let mut metabolic: Vec<[f64; 5]> = vec![];
+        let mut metabolic_muscles: Vec<Vec<f64>> = vec![];
         let (power_block, power_inputs) = CrankPowerBlock::new(model, &self.vars, crank);
         let mut fits: Vec<TrackingFit> = self.tracked.iter().map(|t| TrackingFit { output: t.goal.output.clone(), ..Default::default() }).collect();
         let mut rows = vec![];
@@ -166,13 +165,30 @@ impl CyclingProblem {
                     Motion::Translation => q[c],
                 });
             }
+            let mut states = vec![];
             for (m, muscle) in model.muscles.iter().enumerate() {
                 let path = muscle.path.at(mb, &kin, &q);
                 row.push(tendon_force(model, &self.vars, m, s, &path, &qd));
-                let passive = passive_fiber_force(model, &self.vars, m, s, &path, &qd);
-                if passive > passive_peak[m].0 {
-                    passive_peak[m] = (passive, q[crank].to_degrees());
+                let out = muscle_output(model, &self.vars, m, s, u, &path, &qd);
+                if out.passive_fiber_force > passive_peak[m].0 {
+                    passive_peak[m] = (out.passive_fiber_force, q[crank].to_degrees());
                 }
+                states.push(out);
+            }
+            if let Some(probe) = &self.metabolics {
+                let rates = point_rates(probe, model, &self.vars, &states, u);
+                let basal = probe.basal_rate(body_mass);
+                let mut sums = [basal, 0.0, 0.0, 0.0, 0.0];
+                for r in &rates {
+                    let v = [r.total, r.activation, r.maintenance, r.shortening, r.work];
+                    for (acc, x) in sums.iter_mut().zip(v) {
+                        *acc += x;
+                    }
+                }
+                row.extend([sums[0], sums[0] / body_mass]);
+                row.extend(rates.iter().map(|r| r.total));
+                metabolic.push(sums);
+                metabolic_muscles.push(rates.iter().map(|r| r.total).collect());
             }
             rows.push(row);
         }
@@ -191,6 +207,29 @@ impl CyclingProblem {
                 ));
             }
         }
-        CyclingOutputs { labels, rows, fits, average_power_w, average_cadence_rpm, warnings }
+        let metabolics = self.metabolics.as_ref().map(|probe| {
+            let mean = |f: &dyn Fn(usize) -> f64| scheme.time_average(&(0..metabolic.len()).map(f).collect::<Vec<f64>>());
+            let total = mean(&|k| metabolic[k][0]);
+            MetabolicsSummary {
+                probe: probe.name.clone(),
+                model: model_name(&probe.model).into(),
+                average_total_w: total,
+                average_total_w_per_kg: total / body_mass,
+                basal_w: probe.basal_rate(body_mass),
+                body_mass_kg: body_mass,
+                average_activation_w: mean(&|k| metabolic[k][1]),
+                average_maintenance_w: mean(&|k| metabolic[k][2]),
+                average_shortening_w: mean(&|k| metabolic[k][3]),
+                average_work_w: mean(&|k| metabolic[k][4]),
+                gross_efficiency: average_power_w / total,
+                muscles: probe
+                    .muscles
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (model.muscles[p.muscle].name.clone(), mean(&|k| metabolic_muscles[k][i])))
+                    .collect(),
+            }
+        });
+        CyclingOutputs { labels, rows, fits, average_power_w, average_cadence_rpm, warnings, metabolics }
     }
 }

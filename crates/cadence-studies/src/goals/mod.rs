@@ -9,10 +9,13 @@
 //! | [`periodic`] | states (and excitations) equal at the first and last node, with offsets |
 //! | [`average_power`] | the average power the pedals deliver to the crank, within bounds |
 //!
+//! | [`metabolics`] | (an output) the metabolic rate per muscle and in total, `[task.metabolics]` |
+//!
 //! Named outputs (what tracking goals and reports can read) are resolved in [`outputs`].
 
 pub mod average_power;
 pub mod effort;
+pub mod metabolics;
 pub mod outputs;
 pub mod periodic;
 pub mod tracking;

@@ -83,6 +83,9 @@ pub struct Summary {
     pub all_within_one_sd: bool,
     pub average_power_w: f64,
     pub average_cadence_rpm: f64,
+    /// With `[task.metabolics]`: the mean metabolic rate, its parts, per muscle, and the gross
+    /// efficiency.
+    pub metabolics: Option<crate::goals::metabolics::MetabolicsSummary>,
     pub max_violation: f64,
     pub worst_constraint: String,
     /// Problem construction and transcription, before the solver starts.
@@ -145,6 +148,7 @@ pub fn summary(study: &LoadedStudy, r: &RunResult, case: Option<&str>, files: &[
         tracking: r.outputs.fits.clone(),
         average_power_w: r.outputs.average_power_w,
         average_cadence_rpm: r.outputs.average_cadence_rpm,
+        metabolics: r.outputs.metabolics.clone(),
         max_violation: sol.max_violation,
         worst_constraint: sol.worst_constraint.clone(),
         build_time_s: r.build_time_s,

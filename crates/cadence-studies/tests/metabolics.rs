@@ -1,0 +1,119 @@
+//! `[task.metabolics]`: the probe a study resolves to, the columns and averages it writes, and
+//! the errors for what cannot be resolved. (The rates themselves are checked against OpenSim 4.6
+//! in crates/cadence-osim/tests/osim_metabolics.rs.)
+
+use cadence_model::metabolics::MetabolicModel;
+use cadence_ocp::{transcribe, Scheme};
+use cadence_studies::bike_rider::BikeRiderParams;
+use cadence_studies::cycling::{self, CyclingTask, LoadSpec};
+use cadence_studies::goals::metabolics::{MetabolicsKind, MetabolicsSpec};
+use std::path::Path;
+
+fn task(spec: MetabolicsSpec) -> CyclingTask {
+    CyclingTask { load: Some(LoadSpec::Isokinetic {}), average_power_w: Some(150.0), metabolics: Some(spec), ..Default::default() }
+}
+
+#[test]
+fn rider_outputs_carry_metabolic_rates_and_their_averages() {
+    let params = BikeRiderParams::default();
+    let spec = MetabolicsSpec { model: Some(MetabolicsKind::Umberger2010), ..Default::default() };
+    let cp = cycling::build_rider(&params, &task(spec)).unwrap();
+    let probe = cp.metabolics.as_ref().unwrap();
+    assert_eq!(probe.muscles.len(), cp.model.muscles.len());
+    // Published slow-twitch fractions by name (Umberger 2003): soleus 0.8, no default used.
+    let soleus = probe.muscles.iter().find(|p| cp.model.muscles[p.muscle].name == "soleus_r").unwrap();
+    assert_eq!(soleus.ratio_slow_twitch_fibers, 0.8);
+    assert!(!cp.warnings.iter().any(|w| w.contains("slow-twitch")), "{:?}", cp.warnings);
+
+    let tr = transcribe(&cp.problem, Scheme::HermiteSimpson, 9, &cp.guess).unwrap();
+    let mut traj = tr.trajectory(&tr.nlp.x0);
+    let out = cp.outputs(&traj, Scheme::HermiteSimpson, |p| tr.is_mesh_point(p));
+    let col = |n: &str| out.labels.iter().position(|l| l == n).unwrap_or_else(|| panic!("no column {n}"));
+    let (total, per_kg) = (col("metabolic_rate_W"), col("metabolic_rate_W_per_kg"));
+    let muscle_cols: Vec<usize> = cp.model.muscles.iter().map(|m| col(&format!("{}_metabolic_rate_W", m.name))).collect();
+    let s = out.metabolics.as_ref().unwrap();
+    // The rider's body mass is its mass_kg, not the model's bodies; basal 1.2 W/kg (OpenSim default).
+    assert_eq!(s.body_mass_kg, params.mass_kg);
+    assert!((s.basal_w - 1.2 * params.mass_kg).abs() < 1e-12);
+    for row in &out.rows {
+        let sum: f64 = muscle_cols.iter().map(|&c| row[c]).sum::<f64>() + s.basal_w;
+        assert!((row[total] - sum).abs() <= 1e-9 * sum, "{} vs {sum}", row[total]);
+        assert!((row[per_kg] - row[total] / params.mass_kg).abs() <= 1e-12 * row[total]);
+        // forbid_negative_total_power: no muscle gives energy back (0 up to round-off where it
+        // holds the total at 0).
+        for (k, &c) in muscle_cols.iter().enumerate() {
+            assert!(row[c] >= -1e-9, "{}: {}", cp.model.muscles[k].name, row[c]);
+        }
+    }
+    assert!((s.gross_efficiency - out.average_power_w / s.average_total_w).abs() < 1e-15);
+    let parts = s.average_activation_w + s.average_maintenance_w + s.average_shortening_w + s.average_work_w + s.basal_w;
+    assert!(parts <= s.average_total_w * (1.0 + 1e-12), "parts {parts} above the total {}: only the 1 W/kg floor may add", s.average_total_w);
+    assert!(s.muscles.len() == cp.model.muscles.len() && s.muscles.values().all(|w| *w > 0.0));
+
+    // Each muscle reads its own excitation: raising one muscle's excitation at one point raises
+    // that muscle's rate there and no other's.
+    let m = cp.model.muscle_index("vasti_r").unwrap();
+    let e = cp.vars.e[m];
+    traj.controls[0][e] = (traj.controls[0][e] + 0.5).min(1.0);
+    let raised = cp.outputs(&traj, Scheme::HermiteSimpson, |p| tr.is_mesh_point(p));
+    for (k, &c) in muscle_cols.iter().enumerate() {
+        let (before, after) = (out.rows[0][c], raised.rows[0][c]);
+        if k == m {
+            assert!(after > before, "vasti_r: {before} -> {after}");
+        } else {
+            assert_eq!(after, before, "{}", cp.model.muscles[k].name);
+        }
+    }
+
+    // Without the basal rate.
+    let spec = MetabolicsSpec { basal_rate: Some(false), ..Default::default() };
+    let cp = cycling::build_rider(&params, &task(spec)).unwrap();
+    let out = cp.outputs(&tr.trajectory(&tr.nlp.x0), Scheme::HermiteSimpson, |p| tr.is_mesh_point(p));
+    assert_eq!(out.metabolics.unwrap().basal_w, 0.0);
+}
+
+#[test]
+fn what_cannot_be_resolved_is_an_error_that_says_why() {
+    let params = BikeRiderParams::default();
+    let err = |spec: MetabolicsSpec| cycling::build_rider(&params, &task(spec)).err().unwrap();
+    let e = err(MetabolicsSpec { probe: Some("metabolics".into()), ..Default::default() });
+    assert!(e.contains("task.metabolics.probe = \"metabolics\"") && e.contains("has no metabolics probe"), "{e}");
+    let e = err(MetabolicsSpec { probe: Some("x".into()), model: Some(MetabolicsKind::Bhargava2004), ..Default::default() });
+    assert!(e.contains("not both"), "{e}");
+    // An unknown key in the study file names itself.
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/cycling.toml");
+    let text = std::fs::read_to_string(&file).unwrap().replace("[task.effort]", "[task.metabolics]\nmodle = \"umberger2010\"\n\n[task.effort]");
+    let e = cadence_studies::study::parse(&text, &file, None).err().unwrap().to_string();
+    assert!(e.contains("modle"), "{e}");
+    let text = std::fs::read_to_string(&file).unwrap().replace("[task.effort]", "[task.metabolics]\nmodel = \"margaria\"\n\n[task.effort]");
+    let e = cadence_studies::study::parse(&text, &file, None).err().unwrap().to_string();
+    assert!(e.contains("margaria"), "{e}");
+}
+
+/// On Park's model (no probe of its own) every muscle gets its slow-twitch fraction from the
+/// published table by name, and the smoothed Bhargava model is the tanh form.
+#[test]
+fn park_model_resolves_every_muscle_by_name() {
+    let mut dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let file = loop {
+        let f = dir.join("../shared/data/park2020/Pedaling_Model.osim");
+        if f.is_file() {
+            break f;
+        }
+        if !dir.pop() {
+            eprintln!("Pedaling_Model.osim not found: skipping");
+            return;
+        }
+    };
+    let model = cadence_osim::read_osim(&file, &Default::default()).unwrap().to_model().unwrap();
+    let spec = MetabolicsSpec { model: Some(MetabolicsKind::Bhargava2004Smoothed), ..Default::default() };
+    let (probe, warnings) = spec.resolve(&model).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(probe.muscles.len(), 18);
+    let MetabolicModel::Bhargava2004Smoothed(b) = &probe.model else { panic!() };
+    assert!(b.use_smoothing);
+    for (name, r) in [("soleus_l", 0.8), ("recfem_r_NoPatella", 0.39), ("tibant_r", 0.7), ("bfsh140_l", 0.53)] {
+        let p = probe.muscles.iter().find(|p| model.muscles[p.muscle].name == name).unwrap();
+        assert_eq!(p.ratio_slow_twitch_fibers, r, "{name}");
+    }
+}
