@@ -1,6 +1,6 @@
 //! Every block type of the cycling problem (inverse dynamics with a custom knee, rigid and
 //! compliant muscles, activation dynamics, constraints at three levels, constraint forces and
-//! projections, crank load and power, effort) against finite differences.
+//! projections, crank load and power, effort, smoothed metabolic rate) against finite differences.
 use cadence_ocp::assembly::derivative_errors;
 use cadence_ocp::{transcribe, Scheme};
 use cadence_studies::bike_rider::BikeRiderParams;
@@ -39,4 +39,77 @@ fn pedal_spring_blocks_match_finite_differences() {
     let params = BikeRiderParams { pedal: PedalConnection::Spring, pedal_spring_stiffness: 2e2, ..Default::default() };
     let task = CyclingTask { load: Some(LoadSpec::Isokinetic {}), average_power_w: Some(150.0), ..Default::default() };
     check(params, task, Scheme::Trapezoidal);
+}
+
+/// The smoothed Bhargava 2004 metabolic goal alone (effort off), on rigid and compliant tendons:
+/// its gradient and Hessian against Richardson-extrapolated central differences. The plain
+/// central difference of `check` (h = 1e-6) is not accurate enough here: OpenSim's default
+/// power smoothing, tanh(10 E) with E in W, bends a muscle's rate sharply where its total power
+/// is near 0, and there the difference's truncation error reaches 2e-6 (measured: it falls as
+/// h^2 to the hyper-dual value, -76.627658 at h = 1e-7).
+#[test]
+fn metabolic_goal_blocks_match_finite_differences() {
+    use cadence_nlp::Nlp;
+    use cadence_studies::goals::effort::EffortGoal;
+    use cadence_studies::goals::metabolics::MetabolicGoal;
+    let task = CyclingTask {
+        average_power_w: Some(150.0),
+        effort: EffortGoal { weight: 0.0, ..Default::default() },
+        metabolic: Some(MetabolicGoal { weight: 2.0 }),
+        ..Default::default()
+    };
+    for (params, scheme) in [
+        (BikeRiderParams::default(), Scheme::Trapezoidal),
+        (BikeRiderParams { compliant_tendons: true, ..Default::default() }, Scheme::HermiteSimpson),
+    ] {
+        let cp = cycling::build_rider(&params, &task).unwrap();
+        assert!(cp.problem.costs.iter().all(|c| c.term.name.starts_with("metabolic ")), "only the metabolic goal");
+        let tr = transcribe(&cp.problem, scheme, 3, &cp.guess).unwrap();
+        let nlp = &tr.nlp;
+        let n = nlp.n_vars();
+        let x: Vec<f64> = nlp.x0.iter().enumerate().map(|(i, v)| v + 0.01 * (((i * 37) % 13) as f64 - 6.0) / 6.0).collect();
+        let lambda = vec![0.0; nlp.n_cons()];
+        let hsp = nlp.hessian_sparsity();
+        let mut hv = vec![0.0; hsp.nnz()];
+        nlp.hessian_values(&x, 1.0, &lambda, &mut hv).unwrap();
+        let mut hess = vec![0.0; n * n];
+        for (k, (&r, &c)) in hsp.rows.iter().zip(&hsp.cols).enumerate() {
+            hess[r * n + c] += hv[k];
+            if r != c {
+                hess[c * n + r] += hv[k];
+            }
+        }
+        let grad = |x: &[f64]| {
+            let mut g = vec![0.0; n];
+            nlp.gradient(x, &mut g).unwrap();
+            g
+        };
+        let g0 = grad(&x);
+        // Richardson: (4 D(h/2) - D(h)) / 3, fourth order in h.
+        let richardson = |f: &dyn Fn(&[f64]) -> Vec<f64>, c: usize| -> Vec<f64> {
+            let d = |h: f64| {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[c] += h;
+                xm[c] -= h;
+                let (fp, fm) = (f(&xp), f(&xm));
+                fp.iter().zip(&fm).map(|(a, b)| (a - b) / (2.0 * h)).collect::<Vec<f64>>()
+            };
+            let h = 1e-5 * (1.0 + x[c].abs());
+            let (d1, d2) = (d(h), d(h / 2.0));
+            d2.iter().zip(&d1).map(|(a, b)| (4.0 * a - b) / 3.0).collect()
+        };
+        let rel = |a: f64, b: f64| (a - b).abs() / (1.0 + a.abs().max(b.abs()));
+        let (mut eg, mut eh) = (0.0f64, 0.0f64);
+        for c in 0..n {
+            let obj = |x: &[f64]| vec![nlp.objective(x).unwrap()];
+            eg = eg.max(rel(richardson(&obj, c)[0], g0[c]));
+            for (r, v) in richardson(&grad, c).iter().enumerate() {
+                eh = eh.max(rel(*v, hess[r * n + c]));
+            }
+        }
+        println!("{scheme:?}: metabolic goal, max relative error gradient {eg:.2e}, Hessian {eh:.2e}");
+        assert!(g0.iter().any(|g| g.abs() > 1e-3), "the goal depends on the variables");
+        assert!(eg < 1e-6, "gradient relative error {eg:e}");
+        assert!(eh < 1e-6, "Hessian relative error {eh:e}");
+    }
 }

@@ -112,15 +112,7 @@ impl VectorFn for CompliantMuscleBlock {
         let n = self.coords.len();
         let mb = &self.model.multibody;
         let m = &self.model.muscles[self.muscle];
-        let nq = mb.nq();
-        let (l, v) = with_workspace(|ws: &mut Workspace<T>| {
-            scatter_into(&mut ws.q, nq, &self.coords, &x[..n]);
-            scatter_into(&mut ws.qd, nq, &self.coords, &x[n..2 * n]);
-            zeros_into(&mut ws.zero, nq);
-            mb.kinematics_masked_into(&ws.q, &ws.qd, &ws.zero, Some(&self.mask), &mut ws.kin);
-            let path = m.path.at(mb, &ws.kin, &ws.q);
-            (path.length(), path.lengthening_speed(&ws.qd))
-        });
+        let (l, v) = path_length_and_speed(mb, m, &self.mask, &self.coords, &x[..n], &x[n..2 * n]);
         let a = x[2 * n];
         out[0] = match self.output {
             CompliantMuscleOutput::EquilibriumResidual => m.compliant_implicit(a, l, v, x[2 * n + 1], x[2 * n + 2]).equilibrium_residual,
@@ -155,6 +147,20 @@ pub(crate) fn muscle_moment_term(prob: &mut Problem, model: &Arc<Model>, lay: &V
     };
     let block = Arc::new(MuscleMomentBlock { model: model.clone(), mask: path_mask(mb, m), muscle: i, coords: coords.to_vec(), tendon });
     Term::new(format!("muscle {}", m.name), block, inputs)
+}
+
+/// A muscle's path length and lengthening speed from `q, qdot` of the coordinates it spans
+/// (`coords`), with the kinematics of the bodies in `mask` only.
+pub fn path_length_and_speed<T: Real>(mb: &Multibody, m: &cadence_model::model::Muscle, mask: &[bool], coords: &[usize], q: &[T], qd: &[T]) -> (T, T) {
+    let nq = mb.nq();
+    with_workspace(|ws: &mut Workspace<T>| {
+        scatter_into(&mut ws.q, nq, coords, q);
+        scatter_into(&mut ws.qd, nq, coords, qd);
+        zeros_into(&mut ws.zero, nq);
+        mb.kinematics_masked_into(&ws.q, &ws.qd, &ws.zero, Some(mask), &mut ws.kin);
+        let path = m.path.at(mb, &ws.kin, &ws.q);
+        (path.length(), path.lengthening_speed(&ws.qd))
+    })
 }
 
 /// Bodies a muscle's path needs.

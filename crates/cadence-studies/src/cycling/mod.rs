@@ -15,7 +15,7 @@ use crate::bike_rider::BikeRiderLayout;
 use crate::formulation::{self, TaskActuator, ExplicitOptions, ImplicitOptions, VariableLayout};
 use crate::goals::average_power::add_average_power;
 use crate::goals::effort::EffortGoal;
-use crate::goals::metabolics::MetabolicsSpec;
+use crate::goals::metabolics::{MetabolicGoal, MetabolicsSpec};
 use crate::goals::outputs::{angle_unit, resolve};
 use crate::goals::periodic::add_periodic;
 use crate::goals::tracking::{tracking_cost, TrackingBlock, TrackingGoal};
@@ -126,6 +126,8 @@ pub struct CyclingTask {
     pub guess: GuessSpec,
     /// Report the metabolic rate (`[task.metabolics]`).
     pub metabolics: Option<MetabolicsSpec>,
+    /// Minimise the smoothed metabolic rate (`[task.metabolic]`).
+    pub metabolic: Option<MetabolicGoal>,
 }
 
 impl Default for CyclingTask {
@@ -150,6 +152,7 @@ impl Default for CyclingTask {
             tracking: vec![],
             guess: GuessSpec::default(),
             metabolics: None,
+            metabolic: None,
         }
     }
 }
@@ -175,6 +178,9 @@ impl CyclingTask {
         check_range("task.revolutions", self.revolutions, 0.25, 20.0)?;
         check_range("task.crank_start_rad", self.crank_start_rad, -100.0, 100.0)?;
         self.effort.validate()?;
+        if let Some(g) = &self.metabolic {
+            g.validate()?;
+        }
         if self.accelerations.is_some() && self.formulation != FormulationChoice::Explicit {
             return Err("task.accelerations applies to task.formulation = \"explicit\" only".into());
         }
@@ -366,6 +372,10 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     apply_defect_scale(&mut problem, &vars, &task.defect_scale);
 
     task.effort.add_to(&mut problem, &model, &vars);
+    if let Some(goal) = &task.metabolic {
+        let mass = crate::goals::metabolics::body_mass(&model, rider.as_ref());
+        warnings.extend(goal.add_to(&mut problem, &model, &vars, mass)?);
+    }
 
     // Periodicity: states return to their start, the crank `revolutions` turns further. A
     // motor-held crank is periodic through its bounds already (rows for it would be dependent).

@@ -7,7 +7,7 @@
 use super::CyclingProblem;
 use crate::formulation::VariableLayout;
 use crate::goals::average_power::CrankPowerBlock;
-use crate::goals::metabolics::{model_name, muscle_output, point_rates, MetabolicsSummary};
+use crate::goals::metabolics::{body_mass, model_name, muscle_output, point_rates, MetabolicsSummary};
 use cadence_model::ad;
 use cadence_model::force::ForceElement;
 use cadence_model::model::Model;
@@ -91,9 +91,7 @@ impl CyclingProblem {
         for m in &model.muscles {
             labels.push(format!("{}_tendon_force_N", m.name));
         }
-        // Whole-body mass: the built-in rider's mass_kg (its model's bodies carry only part
-        // of it), else the model's bodies (OpenSim's calcSystemMass, as its probes use).
-        let body_mass = self.rider.as_ref().map_or_else(|| model.total_mass(), |r| r.body_mass_kg);
+        let body_mass = body_mass(model, self.rider.as_ref());
         if let Some(probe) = &self.metabolics {
             labels.extend(["metabolic_rate_W".to_string(), "metabolic_rate_W_per_kg".to_string()]);
             labels.extend(probe.muscles.iter().map(|p| format!("{}_metabolic_rate_W", model.muscles[p.muscle].name)));

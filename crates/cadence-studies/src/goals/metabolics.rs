@@ -1,12 +1,18 @@
 //! Metabolic rate: which model a study reports (`[task.metabolics]`), the probe it resolves to
-//! on the study's model, and the per-point rates that `outputs.csv` and `summary.json` carry.
+//! on the study's model, and the per-point rates that `outputs.csv` and `summary.json` carry;
+//! and the goal `[task.metabolic]`, which minimises the smoothed Bhargava 2004 rate.
 //!
 //! The probe is the model file's own (`probe = "<name>"`), or one of Cadence's models
 //! (Umberger 2010, Bhargava 2004, smoothed Bhargava 2004) over every muscle with OpenSim's
 //! defaults, slow-twitch fractions taken from the file's first probe where it names the muscle
 //! and otherwise from [`SLOW_TWITCH`] by muscle name.
 
+use crate::formulation::blocks::muscle::{path_length_and_speed, TendonState};
 use crate::formulation::VariableLayout;
+use cadence_model::ad::VectorFn;
+use cadence_model::Real;
+use cadence_ocp::{Cost, CostKind, Problem, Term, VarRef};
+use std::sync::Arc;
 use cadence_model::metabolics::{
     Bhargava2004, Bhargava2004Smoothed, EnergyRate, MetabolicInput, MetabolicModel, MetabolicMuscle, Metabolics, Umberger2010,
 };
@@ -136,6 +142,13 @@ fn set_basal_rate(model: &mut MetabolicModel, on: bool) {
     }
 }
 
+/// The whole-body mass the basal rate and rates per kg use: the built-in rider's `mass_kg`
+/// (its model's bodies carry only part of it), else the model's bodies (OpenSim's
+/// `calcSystemMass`, as its probes use).
+pub fn body_mass(model: &Model, rider: Option<&crate::bike_rider::BikeRiderLayout>) -> f64 {
+    rider.map_or_else(|| model.total_mass(), |r| r.body_mass_kg)
+}
+
 /// The muscle state at one point from whichever tendon state the layout gives the muscle (fibre
 /// length, normalised tendon force with its rate, or none for a rigid tendon).
 pub(crate) fn muscle_output(model: &Model, vars: &VariableLayout, m: usize, s: &[f64], u: &[f64], path: &ResolvedPath<f64>, qd: &[f64]) -> MuscleOutput<f64> {
@@ -194,5 +207,119 @@ pub(crate) fn model_name(m: &MetabolicModel) -> &'static str {
         MetabolicModel::Bhargava2004(_) => "Bhargava2004",
         MetabolicModel::Bhargava2004Smoothed(b) if b.use_smoothing => "Bhargava2004Smoothed (tanh)",
         MetabolicModel::Bhargava2004Smoothed(_) => "Bhargava2004Smoothed (exact)",
+    }
+}
+
+/// `[task.metabolic]`, the goal: minimise `weight * integral of the metabolic rate per kg of
+/// body mass` (J/kg over the motion), with the smoothed Bhargava 2004 model (tanh, OpenSim's
+/// `Bhargava2004SmoothedMuscleMetabolics` defaults; slow-twitch fractions as for
+/// `[task.metabolics]`). The basal rate is a constant and is left out.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetabolicGoal {
+    pub weight: f64,
+}
+
+impl Default for MetabolicGoal {
+    fn default() -> Self {
+        MetabolicGoal { weight: 1.0 }
+    }
+}
+
+/// One muscle's smoothed metabolic rate per kg of body mass (W/kg). Inputs: `q, qdot` of the
+/// spanned coordinates, activation, excitation, then the tendon state (none for a rigid
+/// tendon; `f_t, df_t` for a tendon-force state; `l_M` for a fibre-length state).
+pub struct MetabolicBlock {
+    pub model: Arc<Model>,
+    pub probe: Metabolics,
+    /// Index into `probe.muscles`.
+    pub k: usize,
+    pub mask: Vec<bool>,
+    pub coords: Vec<usize>,
+    pub tendon: TendonState,
+    pub body_mass: f64,
+}
+
+impl VectorFn for MetabolicBlock {
+    fn n_in(&self) -> usize {
+        2 * self.coords.len()
+            + 2
+            + match self.tendon {
+                TendonState::Rigid => 0,
+                TendonState::Compliant => 2,
+                TendonState::FiberLength => 1,
+            }
+    }
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let n = self.coords.len();
+        let mb = &self.model.multibody;
+        let m = &self.model.muscles[self.probe.muscles[self.k].muscle];
+        let (l, v) = path_length_and_speed(mb, m, &self.mask, &self.coords, &x[..n], &x[n..2 * n]);
+        let (a, e) = (x[2 * n], x[2 * n + 1]);
+        let o = match self.tendon {
+            TendonState::Rigid => m.rigid(a, l, v),
+            TendonState::Compliant => m.compliant_implicit(a, l, v, x[2 * n + 2], x[2 * n + 3]),
+            TendonState::FiberLength => m.fiber_length_explicit(a, l, v, x[2 * n + 2]),
+        };
+        out[0] = self.probe.muscle_rate(self.k, m, &MetabolicInput::new(e, &o)).total / self.body_mass;
+    }
+}
+
+impl MetabolicGoal {
+    pub fn validate(&self) -> Result<(), String> {
+        crate::cycling::check_range("task.metabolic.weight", self.weight, 0.0, 1e6)
+    }
+
+    /// One integral cost term per muscle, named `metabolic <muscle>`; returns the resolver's
+    /// warnings. A zero weight adds nothing.
+    pub fn add_to(
+        &self,
+        problem: &mut Problem,
+        model: &Arc<Model>,
+        vars: &VariableLayout,
+        body_mass: f64,
+    ) -> Result<Vec<String>, String> {
+        if self.weight == 0.0 {
+            return Ok(vec![]);
+        }
+        let spec = MetabolicsSpec { model: Some(MetabolicsKind::Bhargava2004Smoothed), ..Default::default() };
+        let (probe, warnings) = spec.resolve(model).map_err(|e| e.replace("task.metabolics", "task.metabolic"))?;
+        let mb = &model.multibody;
+        for (k, p) in probe.muscles.iter().enumerate() {
+            let i = p.muscle;
+            let m = &model.muscles[i];
+            let coords = m.path.coordinates_spanned(mb);
+            let mut inputs: Vec<VarRef> = coords.iter().map(|&c| VarRef::State(vars.q[c])).collect();
+            inputs.extend(coords.iter().map(|&c| VarRef::State(vars.qd[c])));
+            inputs.extend([VarRef::State(vars.a[i]), VarRef::Control(vars.e[i])]);
+            let tendon = if let Some(f) = vars.ft.get(i).copied().flatten() {
+                let df = vars.dft.get(i).copied().flatten().ok_or("internal: a tendon-force state without its rate control")?;
+                inputs.extend([VarRef::State(f), VarRef::Control(df)]);
+                TendonState::Compliant
+            } else if let Some(lm) = vars.fiber_length.get(i).copied().flatten() {
+                inputs.push(VarRef::State(lm));
+                TendonState::FiberLength
+            } else {
+                TendonState::Rigid
+            };
+            let block = MetabolicBlock {
+                model: model.clone(),
+                probe: probe.clone(),
+                k,
+                mask: mb.body_mask(&m.path.bodies()),
+                coords,
+                tendon,
+                body_mass,
+            };
+            problem.costs.push(Cost {
+                term: Term::new(format!("metabolic {}", m.name), Arc::new(block), inputs),
+                weight: self.weight,
+                kind: CostKind::Integral,
+            });
+        }
+        Ok(warnings)
     }
 }

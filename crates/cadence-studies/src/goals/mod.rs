@@ -9,7 +9,7 @@
 //! | [`periodic`] | states (and excitations) equal at the first and last node, with offsets |
 //! | [`average_power`] | the average power the pedals deliver to the crank, within bounds |
 //!
-//! | [`metabolics`] | (an output) the metabolic rate per muscle and in total, `[task.metabolics]` |
+//! | [`metabolics`] | `weight * integral of the smoothed Bhargava 2004 metabolic rate / body mass` (`[task.metabolic]`); and, as an output, the metabolic rate per muscle and in total (`[task.metabolics]`) |
 //!
 //! Named outputs (what tracking goals and reports can read) are resolved in [`outputs`].
 

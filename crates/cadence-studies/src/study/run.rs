@@ -116,6 +116,9 @@ pub fn describe_task(cp: &CyclingProblem) -> String {
     if e.weight != 0.0 {
         s.push_str(&format!(", minimise {} x integral of sum {:?}^{} over the muscles", e.weight, e.of, e.exponent).to_lowercase());
     }
+    if let Some(g) = t.metabolic.as_ref().filter(|g| g.weight != 0.0) {
+        s.push_str(&format!(", minimise {} x integral of the smoothed Bhargava 2004 metabolic rate (W/kg)", g.weight));
+    }
     if let Some(p) = t.average_power_w {
         s.push_str(&format!(", average crank power {p} W"));
     }

@@ -19,7 +19,7 @@ pub fn group_terms(terms: &[(String, f64)]) -> Vec<(String, f64, usize)> {
     let mut groups: Vec<(String, f64, usize)> = vec![];
     for (name, v) in terms {
         let group = match name.split_once(' ') {
-            Some((g @ ("effort" | "tracking"), _)) => g.to_string(),
+            Some((g @ ("effort" | "tracking" | "metabolic"), _)) => g.to_string(),
             _ => name.clone(),
         };
         match groups.iter_mut().find(|g| g.0 == group) {
@@ -75,7 +75,8 @@ pub struct Summary {
     pub objective: f64,
     /// Every objective term by name (one per muscle for the effort goal).
     pub terms: BTreeMap<String, f64>,
-    /// The terms grouped as in the printed table (`effort`, `tracking`: sums over their terms).
+    /// The terms grouped as in the printed table (`effort`, `tracking`, `metabolic`: sums over
+    /// their terms).
     pub term_groups: BTreeMap<String, f64>,
     pub tracking: Vec<TrackingFit>,
     /// Every tracked output within +-1 SD of the reference mean at every mesh point (true when
