@@ -65,6 +65,18 @@ fn rider_outputs_carry_metabolic_rates_and_their_averages() {
         }
     }
 
+    // The smoothed Bhargava model reports its exact form too, which is OpenSim's
+    // Bhargava2004MuscleMetabolicsProbe with its defaults (as in the OpenSim fixtures).
+    let average = |kind| {
+        let cp = cycling::build_rider(&params, &task(MetabolicsSpec { model: Some(kind), ..Default::default() })).unwrap();
+        cp.outputs(&tr.trajectory(&tr.nlp.x0), Scheme::HermiteSimpson, |p| tr.is_mesh_point(p)).metabolics.unwrap()
+    };
+    let (smooth, exact) = (average(MetabolicsKind::Bhargava2004Smoothed), average(MetabolicsKind::Bhargava2004));
+    let e = smooth.exact_average_total_w.unwrap();
+    assert!((e - exact.average_total_w).abs() <= 1e-12 * e, "{e} vs {}", exact.average_total_w);
+    assert!(smooth.average_total_w != e && (smooth.smoothing_relative_difference.unwrap() - (smooth.average_total_w - e) / e).abs() < 1e-15);
+    assert!(exact.exact_average_total_w.is_none() && s.exact_average_total_w.is_none());
+
     // Without the basal rate.
     let spec = MetabolicsSpec { basal_rate: Some(false), ..Default::default() };
     let cp = cycling::build_rider(&params, &task(spec)).unwrap();

@@ -7,7 +7,7 @@
 use super::CyclingProblem;
 use crate::formulation::VariableLayout;
 use crate::goals::average_power::CrankPowerBlock;
-use crate::goals::metabolics::{body_mass, model_name, muscle_output, point_rates, MetabolicsSummary};
+use crate::goals::metabolics::{body_mass, exact_form, model_name, muscle_output, point_rates, MetabolicsSummary};
 use cadence_model::ad;
 use cadence_model::force::ForceElement;
 use cadence_model::model::Model;
@@ -99,6 +99,9 @@ impl CyclingProblem {
         // Per point: total metabolic rate, its four parts summed over the muscles, each muscle's.
         let mut metabolic: Vec<[f64; 5]> = vec![];
         let mut metabolic_muscles: Vec<Vec<f64>> = vec![];
+        // The smoothed model's exact form, for the difference the smoothing makes.
+        let exact = self.metabolics.as_ref().and_then(exact_form);
+        let mut exact_total: Vec<f64> = vec![];
         let (power_block, power_inputs) = CrankPowerBlock::new(model, &self.vars, crank);
         let mut fits: Vec<TrackingFit> = self.tracked.iter().map(|t| TrackingFit { output: t.goal.output.clone(), ..Default::default() }).collect();
         let mut rows = vec![];
@@ -187,6 +190,9 @@ impl CyclingProblem {
                 row.extend(rates.iter().map(|r| r.total));
                 metabolic.push(sums);
                 metabolic_muscles.push(rates.iter().map(|r| r.total).collect());
+                if let Some(e) = &exact {
+                    exact_total.push(basal + point_rates(e, model, &self.vars, &states, u).iter().map(|r| r.total).sum::<f64>());
+                }
             }
             rows.push(row);
         }
@@ -208,6 +214,7 @@ impl CyclingProblem {
         let metabolics = self.metabolics.as_ref().map(|probe| {
             let mean = |f: &dyn Fn(usize) -> f64| scheme.time_average(&(0..metabolic.len()).map(f).collect::<Vec<f64>>());
             let total = mean(&|k| metabolic[k][0]);
+            let exact_average_total_w = exact.as_ref().map(|_| scheme.time_average(&exact_total));
             MetabolicsSummary {
                 probe: probe.name.clone(),
                 model: model_name(&probe.model).into(),
@@ -220,6 +227,8 @@ impl CyclingProblem {
                 average_shortening_w: mean(&|k| metabolic[k][3]),
                 average_work_w: mean(&|k| metabolic[k][4]),
                 gross_efficiency: average_power_w / total,
+                exact_average_total_w,
+                smoothing_relative_difference: exact_average_total_w.map(|e| (total - e) / e),
                 muscles: probe
                     .muscles
                     .iter()

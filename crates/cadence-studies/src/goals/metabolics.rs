@@ -196,8 +196,23 @@ pub struct MetabolicsSummary {
     pub average_work_w: f64,
     /// Mean crank power / mean total metabolic rate.
     pub gross_efficiency: f64,
+    /// For the smoothed Bhargava model: the mean total rate of its exact form (no smoothing) on
+    /// the same trajectory, and the relative difference `(smoothed - exact) / exact`.
+    pub exact_average_total_w: Option<f64>,
+    pub smoothing_relative_difference: Option<f64>,
     /// Mean rate of each muscle (W).
     pub muscles: std::collections::BTreeMap<String, f64>,
+}
+
+/// The exact form of a smoothed model (`None` for a model without smoothing).
+pub(crate) fn exact_form(probe: &Metabolics) -> Option<Metabolics> {
+    match &probe.model {
+        MetabolicModel::Bhargava2004Smoothed(b) if b.use_smoothing => Some(Metabolics {
+            model: MetabolicModel::Bhargava2004Smoothed(Bhargava2004Smoothed { use_smoothing: false, ..b.clone() }),
+            ..probe.clone()
+        }),
+        _ => None,
+    }
 }
 
 /// The model's name in summaries.
