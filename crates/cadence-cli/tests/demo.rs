@@ -1,5 +1,5 @@
 //! The README's demo, as a user runs it: it converges, the average crank power is within 1 % of
-//! 150 W and the cadence is 90 rpm.
+//! 150 W and the cadence is 90 rpm, and it reports the metabolic rate and gross efficiency.
 use std::process::Command;
 
 #[test]
@@ -27,6 +27,12 @@ fn demo_converges_at_150_w_and_90_rpm() {
     let warnings: Vec<&str> = summary["warnings"].as_array().unwrap().iter().filter_map(|w| w.as_str()).collect();
     assert!(warnings.iter().any(|w| w.starts_with("vasti_r: passive fibre force reaches") && w.contains("x its maximal isometric force")), "{warnings:?}");
     assert!(stdout.contains("warning") && stdout.contains("vasti_r: passive fibre force"), "{stdout}");
+    // [task.metabolics]: Umberger 2010 with the basal rate; the gross efficiency is the mean
+    // crank power over the mean metabolic rate (measured: 442 W, 33.9 %).
+    let m = &summary["metabolics"];
+    let (total, eff) = (m["average_total_w"].as_f64().unwrap(), m["gross_efficiency"].as_f64().unwrap());
+    assert!((eff - p / total).abs() < 1e-12 && total > 150.0 + m["basal_w"].as_f64().unwrap(), "{m}");
+    assert!(stdout.contains("gross efficiency"), "{stdout}");
     for f in ["states.sto", "controls.sto", "outputs.csv", "summary.json"] {
         assert!(out_dir.join(f).exists(), "{f} missing");
     }

@@ -18,7 +18,8 @@ fn rider_outputs_carry_metabolic_rates_and_their_averages() {
     let params = BikeRiderParams::default();
     let spec = MetabolicsSpec { model: Some(MetabolicsKind::Umberger2010), ..Default::default() };
     let cp = cycling::build_rider(&params, &task(spec)).unwrap();
-    let probe = cp.metabolics.as_ref().unwrap();
+    let probe = &cp.metabolics.as_ref().unwrap().probe;
+    assert!(cp.metabolics.as_ref().unwrap().parameters.contains("18 from Umberger et al. 2003"), "{}", cp.metabolics.as_ref().unwrap().parameters);
     assert_eq!(probe.muscles.len(), cp.model.muscles.len());
     // Published slow-twitch fractions by name (Umberger 2003): soleus 0.8, no default used.
     let soleus = probe.muscles.iter().find(|p| cp.model.muscles[p.muscle].name == "soleus_r").unwrap();
@@ -94,10 +95,12 @@ fn what_cannot_be_resolved_is_an_error_that_says_why() {
     assert!(e.contains("not both"), "{e}");
     // An unknown key in the study file names itself.
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/cycling.toml");
-    let text = std::fs::read_to_string(&file).unwrap().replace("[task.effort]", "[task.metabolics]\nmodle = \"umberger2010\"\n\n[task.effort]");
+    let demo = std::fs::read_to_string(&file).unwrap();
+    assert!(demo.contains("[task.metabolics]") && demo.contains("model = \"umberger2010\""), "the demo reports Umberger 2010");
+    let text = demo.replacen("model = \"umberger2010\"", "modle = \"umberger2010\"", 1);
     let e = cadence_studies::study::parse(&text, &file, None).err().unwrap().to_string();
     assert!(e.contains("modle"), "{e}");
-    let text = std::fs::read_to_string(&file).unwrap().replace("[task.effort]", "[task.metabolics]\nmodel = \"margaria\"\n\n[task.effort]");
+    let text = demo.replacen("model = \"umberger2010\"", "model = \"margaria\"", 1);
     let e = cadence_studies::study::parse(&text, &file, None).err().unwrap().to_string();
     assert!(e.contains("margaria"), "{e}");
 }
@@ -119,7 +122,8 @@ fn park_model_resolves_every_muscle_by_name() {
     };
     let model = cadence_osim::read_osim(&file, &Default::default()).unwrap().to_model().unwrap();
     let spec = MetabolicsSpec { model: Some(MetabolicsKind::Bhargava2004Smoothed), ..Default::default() };
-    let (probe, warnings) = spec.resolve(&model).unwrap();
+    let r = spec.resolve(&model).unwrap();
+    let (probe, warnings) = (r.probe, r.warnings);
     assert!(warnings.is_empty(), "{warnings:?}");
     assert_eq!(probe.muscles.len(), 18);
     let MetabolicModel::Bhargava2004Smoothed(b) = &probe.model else { panic!() };

@@ -266,7 +266,7 @@ pub struct CyclingProblem {
     /// for the run's output and summary.json.
     pub warnings: Vec<String>,
     /// The metabolics probe `[task.metabolics]` resolved to.
-    pub metabolics: Option<cadence_model::metabolics::Metabolics>,
+    pub metabolics: Option<crate::goals::metabolics::ResolvedMetabolics>,
 }
 
 /// Glob match: `*` any run of characters, `?` exactly one.
@@ -306,9 +306,9 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     }
     let metabolics = match &task.metabolics {
         Some(spec) => {
-            let (probe, w) = spec.resolve(&model)?;
-            warnings.extend(w);
-            Some(probe)
+            let r = spec.resolve(&model)?;
+            warnings.extend(r.warnings.iter().cloned());
+            Some(r)
         }
         None => None,
     };

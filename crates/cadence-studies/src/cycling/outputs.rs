@@ -92,7 +92,7 @@ impl CyclingProblem {
             labels.push(format!("{}_tendon_force_N", m.name));
         }
         let body_mass = body_mass(model, self.rider.as_ref());
-        if let Some(probe) = &self.metabolics {
+        if let Some(probe) = self.metabolics.as_ref().map(|r| &r.probe) {
             labels.extend(["metabolic_rate_W".to_string(), "metabolic_rate_W_per_kg".to_string()]);
             labels.extend(probe.muscles.iter().map(|p| format!("{}_metabolic_rate_W", model.muscles[p.muscle].name)));
         }
@@ -100,7 +100,7 @@ impl CyclingProblem {
         let mut metabolic: Vec<[f64; 5]> = vec![];
         let mut metabolic_muscles: Vec<Vec<f64>> = vec![];
         // The smoothed model's exact form, for the difference the smoothing makes.
-        let exact = self.metabolics.as_ref().and_then(exact_form);
+        let exact = self.metabolics.as_ref().map(|r| &r.probe).and_then(exact_form);
         let mut exact_total: Vec<f64> = vec![];
         let (power_block, power_inputs) = CrankPowerBlock::new(model, &self.vars, crank);
         let mut fits: Vec<TrackingFit> = self.tracked.iter().map(|t| TrackingFit { output: t.goal.output.clone(), ..Default::default() }).collect();
@@ -176,7 +176,7 @@ impl CyclingProblem {
                 }
                 states.push(out);
             }
-            if let Some(probe) = &self.metabolics {
+            if let Some(probe) = self.metabolics.as_ref().map(|r| &r.probe) {
                 let rates = point_rates(probe, model, &self.vars, &states, u);
                 let basal = probe.basal_rate(body_mass);
                 let mut sums = [basal, 0.0, 0.0, 0.0, 0.0];
@@ -211,13 +211,15 @@ impl CyclingProblem {
                 ));
             }
         }
-        let metabolics = self.metabolics.as_ref().map(|probe| {
+        let metabolics = self.metabolics.as_ref().map(|resolved| {
+            let probe = &resolved.probe;
             let mean = |f: &dyn Fn(usize) -> f64| scheme.time_average(&(0..metabolic.len()).map(f).collect::<Vec<f64>>());
             let total = mean(&|k| metabolic[k][0]);
             let exact_average_total_w = exact.as_ref().map(|_| scheme.time_average(&exact_total));
             MetabolicsSummary {
                 probe: probe.name.clone(),
                 model: model_name(&probe.model).into(),
+                parameters: resolved.parameters.clone(),
                 average_total_w: total,
                 average_total_w_per_kg: total / body_mass,
                 basal_w: probe.basal_rate(body_mass),

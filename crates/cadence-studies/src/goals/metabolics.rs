@@ -64,37 +64,65 @@ pub struct MetabolicsSpec {
     pub basal_rate: Option<bool>,
 }
 
+/// A probe as `[task.metabolics]` resolved it, with where its parameters came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResolvedMetabolics {
+    pub probe: Metabolics,
+    /// Where the per-muscle parameters came from, for summary.json.
+    pub parameters: String,
+    /// Muscles given OpenSim's default slow-twitch fraction, as a warning (empty if none).
+    pub warnings: Vec<String>,
+}
+
 impl MetabolicsSpec {
-    /// The probe this spec names on `model`; also the warnings (muscles given the default
-    /// slow-twitch fraction).
-    pub fn resolve(&self, model: &Model) -> Result<(Metabolics, Vec<String>), String> {
+    /// The probe this spec names on `model`, where its parameters came from, and the warnings
+    /// (muscles given the default slow-twitch fraction).
+    pub fn resolve(&self, model: &Model) -> Result<ResolvedMetabolics, String> {
         let mut warnings = vec![];
+        let parameters;
         let mut probe = match (&self.probe, self.model) {
             (Some(_), Some(_)) => return Err("task.metabolics: give probe (the model file's) or model (Cadence's), not both".into()),
-            (Some(name), None) => model.metabolics.iter().find(|p| &p.name == name).cloned().ok_or_else(|| {
+            (Some(name), None) => {
+                parameters = format!("the model file's probe '{name}'");
+                model.metabolics.iter().find(|p| &p.name == name).cloned().ok_or_else(|| {
                 let names: Vec<&str> = model.metabolics.iter().map(|p| p.name.as_str()).collect();
                 if names.is_empty() {
                     format!("task.metabolics.probe = \"{name}\": the model has no metabolics probe (use task.metabolics.model)")
                 } else {
                     format!("task.metabolics.probe = \"{name}\": the model has no probe of that name (it has {})", names.join(", "))
                 }
-            })?,
+                })?
+            }
             (None, kind) => {
                 let kind = kind.unwrap_or_default();
-                let mut defaulted = vec![];
+                let (mut defaulted, mut n_file, mut n_table) = (vec![], 0, 0);
                 let muscles = (0..model.muscles.len())
                     .map(|m| {
                         let name = &model.muscles[m].name;
                         let from_file =
                             model.metabolics.first().and_then(|p| p.muscles.iter().find(|e| e.muscle == m)).map(|e| e.ratio_slow_twitch_fibers);
                         let from_table = SLOW_TWITCH.iter().find(|(prefixes, _)| prefixes.iter().any(|p| name.starts_with(p))).map(|(_, r)| *r);
-                        let ratio = from_file.or(from_table).unwrap_or_else(|| {
-                            defaulted.push(name.clone());
-                            0.5
-                        });
+                        let ratio = match (from_file, from_table) {
+                            (Some(r), _) => {
+                                n_file += 1;
+                                r
+                            }
+                            (None, Some(r)) => {
+                                n_table += 1;
+                                r
+                            }
+                            (None, None) => {
+                                defaulted.push(name.clone());
+                                0.5
+                            }
+                        };
                         MetabolicMuscle::new(m, ratio)
                     })
                     .collect();
+                parameters = format!(
+                    "slow-twitch fractions: {n_file} from the model file's probe, {n_table} from Umberger et al. 2003 by muscle name, {} OpenSim's default 0.5; muscle masses from max isometric force and optimal fibre length with specific tension 0.25 MPa and density 1059.7 kg/m^3",
+                    defaulted.len()
+                );
                 if !defaulted.is_empty() {
                     warnings.push(format!(
                         "task.metabolics: no slow-twitch fraction known for {}: OpenSim's default 0.5 is used",
@@ -116,7 +144,7 @@ impl MetabolicsSpec {
             return Err(format!("task.metabolics: probe '{}' has no muscle of the model", probe.name));
         }
         probe.validate(&model.muscles)?;
-        Ok((probe, warnings))
+        Ok(ResolvedMetabolics { probe, parameters, warnings })
     }
 }
 
@@ -182,6 +210,8 @@ pub struct MetabolicsSummary {
     /// The probe's name (`umberger2010`, ... or the model file's).
     pub probe: String,
     pub model: String,
+    /// Where the per-muscle parameters came from.
+    pub parameters: String,
     /// Mean total metabolic rate, basal rate included when on (W and W per kg of body mass).
     pub average_total_w: f64,
     pub average_total_w_per_kg: f64,
@@ -301,7 +331,7 @@ impl MetabolicGoal {
             return Ok(vec![]);
         }
         let spec = MetabolicsSpec { model: Some(MetabolicsKind::Bhargava2004Smoothed), ..Default::default() };
-        let (probe, warnings) = spec.resolve(model).map_err(|e| e.replace("task.metabolics", "task.metabolic"))?;
+        let ResolvedMetabolics { probe, warnings, .. } = spec.resolve(model).map_err(|e| e.replace("task.metabolics", "task.metabolic"))?;
         let mb = &model.multibody;
         for (k, p) in probe.muscles.iter().enumerate() {
             let i = p.muscle;
