@@ -139,7 +139,9 @@ fn tanh_blend<T: Real>(c: T, left: T, right: T, k: f64) -> T {
 }
 
 /// OpenSim 4.6's Huber-loss conditional, transcribed as it is (`direction` +-1 says which side
-/// is the offset).
+/// is the offset). It divides by `c`, so it is NaN where `c` is exactly 0 (OpenSim's too: a
+/// muscle at zero excitation and zero fibre velocity has a zero total power); the tanh form has
+/// no such point.
 fn huber_blend<T: Real>(c: T, left: T, right: T, k: f64, direction: f64) -> T {
     let offset = if direction == 1.0 { left } else { right };
     let scale = (right - left) / c;
