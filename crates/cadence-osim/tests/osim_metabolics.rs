@@ -213,3 +213,42 @@ fn subject01_metabolics_matches_opensim() {
 fn pedaling_model_metabolics_matches_opensim() {
     compare("Pedaling_Model", "park2020/Pedaling_Model.osim");
 }
+
+/// A Bhargava2004MuscleMetabolicsProbe read from a file: subject01's probe with its type
+/// changed (same muscles and slow-twitch ratios; the Umberger-only properties are ignored, the
+/// file's basal_rate_on = false kept) gives the fixture's B_def rates (OpenSim's defaults) per
+/// muscle, from OpenSim's muscle quantities.
+#[test]
+fn bhargava_probe_read_from_a_file_matches_opensim() {
+    let Some(d) = common::shared_data() else { return };
+    let path = d.join("opensim-models/subject01_metabolics.osim");
+    let text = std::fs::read_to_string(&path).unwrap().replace("Umberger2010MuscleMetabolicsProbe", "Bhargava2004MuscleMetabolicsProbe");
+    let options = ReadOptions { round_like_opensim4_upgrade: true, wrap_algorithm: WrapAlgorithm::OpenSim, ..Default::default() };
+    let osim = cadence_osim::parse_osim(&text, &path, &options).unwrap();
+    let model = osim.to_model().unwrap();
+    let probe = &model.metabolics[0];
+    let MetabolicModel::Bhargava2004(b) = &probe.model else { panic!("not read as Bhargava2004") };
+    assert!(!b.basal_rate_on && b.activation_rate_on && b.forbid_negative_total_power);
+    let samples = read_fixture(&common::fixtures().join("subject01_metabolics_metabolics.csv"));
+    let mut worst: f64 = 0.0;
+    for s in &samples {
+        for (k, p) in probe.muscles.iter().enumerate() {
+            let n = &model.muscles[p.muscle].name;
+            let get = |q: &str| s.scalar[&(q.to_string(), n.clone())];
+            let x = MetabolicInput {
+                excitation: get("excitation"),
+                activation: get("activation"),
+                normalized_fiber_length: get("normalized_fiber_length"),
+                fiber_velocity: get("fiber_velocity"),
+                active_fiber_force: get("active_fiber_force"),
+                passive_fiber_force: get("passive_fiber_force"),
+                active_force_length_multiplier: get("active_fl"),
+            };
+            let ours = probe.muscle_rate(k, &model.muscles[p.muscle], &x).total;
+            let theirs = s.indexed[&("rate".to_string(), "B_def".to_string(), n.clone())];
+            worst = worst.max((ours - theirs).abs() / theirs.abs().max(FLOOR));
+        }
+    }
+    println!("Bhargava2004 probe read from the file: worst relative error {worst:.2e}");
+    assert!(worst <= 1e-12, "{worst:e}");
+}
