@@ -133,3 +133,43 @@ fn park_model_resolves_every_muscle_by_name() {
         assert_eq!(p.ratio_slow_twitch_fibers, r, "{name}");
     }
 }
+
+/// Park's study (explicit formulation, Millard muscles with fibre-length states) from his
+/// published optimum: every point's total is the basal rate (1.2 W/kg times the model's mass)
+/// plus the muscles', and the fibre-length states feed the muscle model.
+#[test]
+fn park_study_reports_metabolic_rates_from_fibre_length_states() {
+    let mut dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let data = loop {
+        let d = dir.join("../shared/data/park2020");
+        if d.join("Pedaling_Model.osim").is_file() {
+            break d;
+        }
+        if !dir.pop() {
+            eprintln!("../shared/data/park2020 not found: skipping");
+            return;
+        }
+    };
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/park2022/tracking.toml");
+    let text = std::fs::read_to_string(&file).unwrap().replace("backend = \"ipopt\"", "backend = \"ripopt\"");
+    let mut study = cadence_studies::study::parse(&text, &file, Some(&data)).unwrap().study;
+    let cadence_studies::study::Task::Cycling(task) = &mut study.task;
+    task.guess.kind = cycling::GuessKind::File;
+    task.guess.states = Some(data.join("N31_Equal_Optimal_States.sto"));
+    task.guess.controls = Some(data.join("N31_Equal_Optimal_Controls.sto"));
+    task.metabolics = Some(MetabolicsSpec::default());
+    let cp = cycling::build(cadence_studies::source::load(&study.model).unwrap(), task).unwrap();
+    assert!(cp.vars.fiber_length.iter().all(|l| l.is_some()), "fibre-length states");
+    let tr = transcribe(&cp.problem, Scheme::BackwardEuler, 31, &cp.guess).unwrap();
+    let out = cp.outputs(&tr.trajectory(&tr.nlp.x0), Scheme::BackwardEuler, |_| true);
+    let s = out.metabolics.as_ref().unwrap();
+    assert!((s.body_mass_kg - cp.model.total_mass()).abs() < 1e-12 && (s.basal_w - 1.2 * s.body_mass_kg).abs() < 1e-9);
+    let total = out.labels.iter().position(|l| l == "metabolic_rate_W").unwrap();
+    let cols: Vec<usize> = cp.model.muscles.iter().map(|m| out.labels.iter().position(|l| *l == format!("{}_metabolic_rate_W", m.name)).unwrap()).collect();
+    for row in &out.rows {
+        let sum: f64 = cols.iter().map(|&c| row[c]).sum::<f64>() + s.basal_w;
+        assert!(row[total].is_finite() && (row[total] - sum).abs() <= 1e-9 * sum);
+    }
+    println!("Park's optimum: crank power {:.1} W, metabolic rate {:.1} W ({:.2} W/kg), gross efficiency {:.1} %", out.average_power_w, s.average_total_w, s.average_total_w_per_kg, 100.0 * s.gross_efficiency);
+    assert!(s.average_total_w > s.basal_w && s.gross_efficiency > 0.0 && s.gross_efficiency < 1.0);
+}
