@@ -51,6 +51,7 @@ pub fn summary(m: &OsimModel) -> String {
     let mut o = String::new();
     let mb = &m.multibody;
     let dialect = match m.dialect {
+        Dialect::V3 if m.version < 30000 => "OpenSim 2.x format, read as OpenSim 4.6 upgrades it",
         Dialect::V3 => "OpenSim 3.x format",
         Dialect::V4 => "OpenSim 4.x format",
     };

@@ -1,4 +1,4 @@
-//! Reading OpenSim files into Cadence: models (`.osim`, OpenSim 3.x and 4.x) and data
+//! Reading OpenSim files into Cadence: models (`.osim`, OpenSim 2.x, 3.x and 4.x) and data
 //! (`.sto`/`.mot` storage tables, `.trc` marker trajectories).
 //!
 //! Every reader returns [`Error`] values that name the file, and where known the line and the

@@ -76,11 +76,11 @@ fn unsupported_versions_are_refused_up_front() {
     assert_eq!(e.element.as_deref(), Some("<OpenSimDocument>"));
     assert_eq!(
         e.message,
-        "Version=\"990000\" is newer than OpenSim 4.x: supported are OpenSim 3.x and 4.x files, Version 30000 to 49999 \
-         (30000 for OpenSim 3.x, 305xx for 4.0 prereleases, 40000 and up for 4.x)"
+        "Version=\"990000\" is newer than OpenSim 4.x: supported are Version 10901 to 49999 \
+         (2xxxx for OpenSim 2.x, 30000 for 3.x, 305xx for 4.0 prereleases, 40000 and up for 4.x)"
     );
-    let e = parse(&with("20303"), false).unwrap_err();
-    assert!(e.message.starts_with("Version=\"20303\" is older than OpenSim 3.0: supported are"), "{e}");
+    let e = parse(&with("10600"), false).unwrap_err();
+    assert!(e.message.starts_with("Version=\"10600\" is older than OpenSim 1.9.1, which OpenSim 4.6 refuses too"), "{e}");
     // Versions OpenSim writes are read; 4.0 prereleases (305xx) with a JointSet have the 4.x layout.
     for (v, dialect) in [("40000", Dialect::V4), ("40500", Dialect::V4), ("40600", Dialect::V4), ("30516", Dialect::V4)] {
         let m = parse(&with(v), false).unwrap_or_else(|e| panic!("{v}: {e}"));

@@ -134,3 +134,10 @@ fn every_joint_type_matches_opensim_4x() {
 fn opensim_3x_joints_match_opensim() {
     compare("joints3", common::fixtures().join("joints3.osim"));
 }
+
+/// An OpenSim 2.x file (Version 20301), with coordinates driving rotations through
+/// LinearFunctions of slope -1, as OpenSim 4.6 upgrades and reads it.
+#[test]
+fn opensim_2x_upgrade_matches_opensim() {
+    compare("upgrade2x", common::fixtures().join("upgrade2x.osim"));
+}

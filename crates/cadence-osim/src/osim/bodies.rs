@@ -43,6 +43,7 @@ pub fn read_bodies<'b, 'i>(
             Dialect::V3 => {
                 let mut i = [0.0; 6];
                 for (k, tag) in ["inertia_xx", "inertia_yy", "inertia_zz", "inertia_xy", "inertia_xz", "inertia_yz"].iter().enumerate() {
+                    x.not_empty_in_upgrade(node, tag)?;
                     i[k] = x.scalar(node, tag, Some(0.0))?;
                 }
                 if options.round_like_opensim4_upgrade {

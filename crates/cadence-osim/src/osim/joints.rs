@@ -28,7 +28,8 @@ use cadence_model::spatial::Transform;
 pub enum MotionType {
     Rotational,
     Translational,
-    /// Drives an axis through a function other than the identity.
+    /// Drives no axis through a LinearFunction of slope +1 or -1 (a spline, a polynomial, a
+    /// scaled linear function).
     Coupled,
 }
 
@@ -91,6 +92,8 @@ pub fn read_joints<'b, 'i>(
                 let parent_name = Xml::text(node, "parent_body").filter(|s| !s.is_empty());
                 let parent_name = parent_name.ok_or_else(|| x.err(node, "missing <parent_body>"))?;
                 let placement = |location: &str, orientation: &str| -> Result<Transform<f64>, Error> {
+                    x.not_empty_in_upgrade(node, location)?;
+                    x.not_empty_in_upgrade(node, orientation)?;
                     let mut p = x.fixed(node, location, Some([0.0; 3]))?;
                     let mut o = x.fixed(node, orientation, Some([0.0; 3]))?;
                     if options.round_like_opensim4_upgrade {
@@ -358,17 +361,26 @@ fn custom_joint(x: &Xml, spec: &mut JointSpec, coordinate_names: &mut Names, rep
             format!("coordinates are listed as {listed:?} but the transform axes use them in the order {first_use:?}"),
         );
     }
-    // Motion types, by OpenSim's rule: the first axis (rotation1 .. translation3) that is the
-    // identity of the coordinate decides; otherwise it is coupled.
+    // Motion types, by OpenSim's rule (CustomJoint, as 4.6 classes coordinates): going through
+    // rotation1 .. translation3, each axis the coordinate drives through a LinearFunction of slope
+    // +1 or -1 (any intercept) makes it Rotational (rotation axes) or Translational, the last
+    // such axis deciding; an axis with any other function makes it Coupled unless a pure axis
+    // does. An axis with no function is OpenSim's default LinearFunction (slope 1).
     for ci in 0..spec.coords.len() {
-        let identity_axis = parsed.iter().position(|(_, c, f)| *c == Some(ci) && matches!(f, Function1::Linear { slope, .. } if *slope == 1.0));
+        let mut m = None;
+        for (k, (_, c, f)) in parsed.iter().enumerate() {
+            if *c != Some(ci) {
+                continue;
+            }
+            let pure = matches!(f, Function1::Linear { slope, .. } if slope.abs() == 1.0);
+            if pure {
+                m = Some(if k < 3 { MotionType::Rotational } else { MotionType::Translational });
+            } else if m.is_none() {
+                m = Some(MotionType::Coupled);
+            }
+        }
         let drives_rotation = parsed[..3].iter().any(|(_, c, f)| *c == Some(ci) && !f.is_constant());
-        let m = match identity_axis {
-            Some(k) if k < 3 => MotionType::Rotational,
-            Some(_) => MotionType::Translational,
-            None => MotionType::Coupled,
-        };
-        set_motion_type(&mut spec.coords[ci], m, drives_rotation);
+        set_motion_type(&mut spec.coords[ci], m.unwrap_or(MotionType::Coupled), drives_rotation);
     }
     // Translations (in F) first, then the successive rotations. Constant zero axes do nothing
     // and are left out; other constants stay as fixed offsets.

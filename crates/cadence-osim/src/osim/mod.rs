@@ -1,4 +1,5 @@
-//! Reading `.osim` models (OpenSim 3.x, `Version="30000"`, and 4.x) into a [`Multibody`].
+//! Reading `.osim` models (OpenSim 2.x and 3.x, `Version="20xxx"` and `"30000"`, and 4.x) into
+//! a [`Multibody`].
 //!
 //! One module per part of the file, so that parts can be added one at a time:
 //! [`bodies`], [`joints`] (with [`frames`] for 4.x socket paths and [`functions`] for transform
@@ -33,8 +34,8 @@ use xml::{set_objects, Xml, N};
 /// The two layouts of an `.osim` file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Dialect {
-    /// OpenSim 3.x: each `<Body>` holds its `<Joint>`, with `parent_body` and location/orientation
-    /// pairs; coordinates in a `<CoordinateSet>`.
+    /// OpenSim 2.x and 3.x: each `<Body>` holds its `<Joint>`, with `parent_body` and
+    /// location/orientation pairs; coordinates in a `<CoordinateSet>`.
     V3,
     /// OpenSim 4.x: a `<JointSet>` whose joints connect frames through socket paths.
     V4,
@@ -42,7 +43,8 @@ pub enum Dialect {
 
 #[derive(Clone, Debug, Default)]
 pub struct ReadOptions {
-    /// Turn the first entry of [`Report::unsupported`] into an error.
+    /// Make any entry of [`Report::unsupported`] an error, which lists them all, grouped by
+    /// element type with counts ([`Report::unsupported_by_element`]), at the first one's line.
     pub strict: bool,
     /// OpenSim 4.x, when it loads a 3.x file, rounds every joint's `location_in_parent`,
     /// `orientation_in_parent`, `location` and `orientation`, and every body's `inertia_xx` ..
@@ -107,13 +109,30 @@ pub fn read_osim(path: impl AsRef<Path>, options: &ReadOptions) -> Result<OsimMo
     parse_osim(&text, path, options)
 }
 
-/// The `Version` attributes of `<OpenSimDocument>` the reader accepts: OpenSim 3.x and 4.x.
-pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 30000..=49999;
+/// The `Version` attributes of `<OpenSimDocument>` the reader accepts: OpenSim 1.9.1 (10901) to
+/// 4.x. Files before 3.0 are read as OpenSim 4.6 upgrades them (see [`parse_osim`]); OpenSim
+/// refuses files older than 10901 ("save it in OpenSim 3.3 to upgrade"), and so does the reader.
+pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 10901..=49999;
 
 /// Read model text; `path` names the file in errors and in [`OsimModel::file`].
+///
+/// As OpenSim 4.6 reads a file:
+/// - element names with colons (`<HuntCrossleyForce::ContactParametersSet>`) are names, not
+///   XML namespace prefixes;
+/// - an empty property element (`<x></x>`, `<x/>`) is unset and keeps its default, except the
+///   body inertias and joint placements of a pre-4.0 file, which OpenSim's upgrade reads as
+///   numbers and refuses when empty (so does this reader);
+/// - a file before 3.0 (Version 10901 to 29999) is read with the renames of OpenSim's upgrade:
+///   up to 20301 a muscle's `MusclePointSet`/`MuscleWrapSet` (in a `GeometryPath` or in the
+///   muscle itself) and `pennation_angle`; up to 20001 a ConditionalPathPoint's `coordinates`;
+///   before 30000 a MovingPathPoint's `XAttachment`/`YAttachment`/`ZAttachment`. Older files are
+///   refused, as OpenSim refuses them; so is a model-level `<JointSet>` in a pre-4.0 file, and a
+///   BodySet none of whose bodies a joint connects.
 pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<OsimModel, Error> {
     let x = Xml::new(path, text);
     xml::check_depth(text).map_err(|(pos, m)| Error::at_line(path, x.line_at(pos), m))?;
+    let escaped = xml::escape_colons(text);
+    let text = escaped.as_deref().unwrap_or(text);
     let opts = roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() };
     let doc = roxmltree::Document::parse_with_options(text, opts)
         .map_err(|e| Error::new(path, Some(e.pos().row as usize), None, format!("not well-formed XML: {e}")))?;
@@ -127,12 +146,16 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
         .parse()
         .map_err(|_| x.err(root, format!("Version must be an integer such as 30000 or 40000, found '{version_text}'")))?;
     if !SUPPORTED_VERSIONS.contains(&version) {
-        let age = if version < *SUPPORTED_VERSIONS.start() { "older than OpenSim 3.0" } else { "newer than OpenSim 4.x" };
+        let age = if version < *SUPPORTED_VERSIONS.start() {
+            "older than OpenSim 1.9.1, which OpenSim 4.6 refuses too (open and save it in OpenSim 3.3 to upgrade it)"
+        } else {
+            "newer than OpenSim 4.x"
+        };
         return Err(x.err(
             root,
             format!(
-                "Version=\"{version}\" is {age}: supported are OpenSim 3.x and 4.x files, Version {} to {} \
-                 (30000 for OpenSim 3.x, 305xx for 4.0 prereleases, 40000 and up for 4.x)",
+                "Version=\"{version}\" is {age}: supported are Version {} to {} \
+                 (2xxxx for OpenSim 2.x, 30000 for 3.x, 305xx for 4.0 prereleases, 40000 and up for 4.x)",
                 SUPPORTED_VERSIONS.start(),
                 SUPPORTED_VERSIONS.end()
             ),
@@ -141,24 +164,58 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
     let model = x.required(root, "Model")?;
     // 305xx are OpenSim 4.0 prereleases: from 30505 on, joints are in a JointSet as in 4.x.
     let dialect = if version >= 40000 || (version >= 30500 && Xml::child(model, "JointSet").is_some()) { Dialect::V4 } else { Dialect::V3 };
+    if dialect == Dialect::V3 {
+        // A file of the 4.x layout labelled 3.x or older: OpenSim 4.6 fails on it too (its
+        // upgrade looks for each body's <Joint>), so it is refused here, not read as 0 bodies.
+        if let Some(js) = Xml::child(model, "JointSet").filter(|js| set_objects(*js).next().is_some()) {
+            return Err(x.err(
+                js,
+                format!(
+                    "a model-level <JointSet> (the OpenSim 4 layout) in a Version=\"{version}\" file: before 4.0 each joint \
+                     is inside its child body's <Joint>, and OpenSim 4.6 cannot read this file either; if the file is in the \
+                     4.x layout, set Version=\"40000\""
+                ),
+            ));
+        }
+    }
     let mut report = Report::default();
     let gravity = x.fixed(model, "gravity", Some([0.0, -9.80665, 0.0]))?;
     let bodies = bodies::read_bodies(&x, model, dialect, options, &mut report)?;
     let joints = joints::read_joints(&x, model, dialect, options, &mut report)?;
+    let defined_bodies: Vec<N> = bodies.iter().map(|b| b.node).collect();
     let tree = assemble(&x, gravity, bodies, joints, &mut report)?;
+    if let (Some(first), 1) = (defined_bodies.first(), tree.multibody.bodies.len()) {
+        return Err(x.err(
+            *first,
+            format!(
+                "none of the {} bodies of the BodySet is connected to ground by a joint, so the model would have no bodies \
+                 (expected each body's joint: in {})",
+                defined_bodies.len(),
+                match dialect {
+                    Dialect::V3 => "its <Joint> element, with <parent_body>",
+                    Dialect::V4 => "the model's <JointSet>, with socket_parent_frame and socket_child_frame",
+                }
+            ),
+        ));
+    }
     let wraps = paths::read_wrap_objects(&x, model, dialect, &tree.multibody, &mut report)?;
-    let ctx = paths::PathContext { x: &x, model, dialect, mb: &tree.multibody, wraps: &wraps, algorithm: options.wrap_algorithm };
+    let ctx = paths::PathContext { x: &x, model, dialect, version, mb: &tree.multibody, wraps: &wraps, algorithm: options.wrap_algorithm };
     let motion: Vec<MotionType> = tree.coordinates.iter().map(|c| c.motion_type).collect();
     let forces = forces::read_forces(&ctx, &motion, &mut report)?;
     let constraints = constraints::read_constraints(&ctx, &mut report)?;
     note_model_elements(&x, model, &mut report);
+    if escaped.is_some() {
+        for n in report.unsupported.iter_mut().chain(&mut report.ignored).chain(&mut report.warnings) {
+            n.element = xml::restore_colons(&n.element);
+        }
+    }
     if options.strict {
-        if let Some(n) = report.unsupported.first() {
+        if let Some(first) = report.unsupported.first() {
             return Err(Error::new(
                 path,
-                Some(n.line),
-                Some(format!("<{} name=\"{}\">", n.element, n.name)),
-                format!("unsupported (strict mode): {}", n.note),
+                Some(first.line),
+                None,
+                format!("unsupported (strict mode): {}", report.unsupported_by_element()),
             ));
         }
     }

@@ -36,9 +36,23 @@ pub struct PathContext<'a, 'b, 'i> {
     pub x: &'a Xml<'a>,
     pub model: N<'b, 'i>,
     pub dialect: Dialect,
+    /// The file's `Version`: files before 3.0 name some properties as OpenSim 2.x did.
+    pub version: u32,
     pub mb: &'a Multibody,
     pub wraps: &'a WrapObjects,
     pub algorithm: WrapAlgorithm,
+}
+
+impl PathContext<'_, '_, '_> {
+    /// The tag of a property that OpenSim renamed when it upgrades a file older than
+    /// `renamed_after` (the last version with the old name): `old` for such a file, else `new`.
+    pub fn property_name<'s>(&self, old: &'s str, new: &'s str, renamed_after: u32) -> &'s str {
+        if self.version <= renamed_after {
+            old
+        } else {
+            new
+        }
+    }
 }
 
 /// The model's wrap objects by name.
@@ -216,11 +230,18 @@ fn non_negative(x: &Xml, node: N, tag: &str, default: Option<f64>) -> Result<f64
     Ok(v)
 }
 
-/// The `<GeometryPath>` of `owner` (a muscle, spring or ligament).
+/// The `<GeometryPath>` of `owner` (a muscle, spring or ligament). Files up to Version 20301
+/// (OpenSim 2.3.1) name its sets `MusclePointSet` and `MuscleWrapSet`, and may hold them in the
+/// muscle itself, without a GeometryPath; OpenSim's upgrade renames and moves them.
 pub fn read_path<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, owner: N<'b, 'i>, report: &mut Report) -> Result<GeometryPath, Error> {
     let x = ctx.x;
-    let gp = x.required(owner, "GeometryPath")?;
-    let set = x.required(gp, "PathPointSet")?;
+    let points_tag = ctx.property_name("MusclePointSet", "PathPointSet", 20301);
+    let wraps_tag = ctx.property_name("MuscleWrapSet", "PathWrapSet", 20301);
+    let gp = match Xml::child(owner, "GeometryPath") {
+        None if ctx.version <= 20301 && Xml::child(owner, points_tag).is_some() => owner,
+        _ => x.required(owner, "GeometryPath")?,
+    };
+    let set = x.required(gp, points_tag)?;
     let nodes: Vec<N> = set_objects(set).collect();
     let mut points = vec![];
     for p in &nodes {
@@ -231,7 +252,7 @@ pub fn read_path<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, owner: N<'b, 'i>, report
     }
     note_coincident_points(ctx, owner, &nodes, &points, report);
     let mut wraps = vec![];
-    for w in Xml::child(gp, "PathWrapSet").into_iter().flat_map(set_objects) {
+    for w in Xml::child(gp, wraps_tag).into_iter().flat_map(set_objects) {
         if w.tag_name().name() != "PathWrap" {
             return Err(x.err(w, "expected a <PathWrap> in the PathWrapSet"));
         }
@@ -336,7 +357,9 @@ fn read_point<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, p: N<'b, 'i>, report: &mut 
     match tag {
         "PathPoint" => Ok(PathPoint::fixed(body, located(x.fixed(p, "location", Some([0.0; 3]))?))),
         "ConditionalPathPoint" => {
-            let c = ctx.coordinate(p, "coordinate", "socket_coordinate")?.ok_or_else(|| x.err(p, "missing the coordinate that switches it"))?;
+            // Up to Version 20001 (OpenSim 2.0.1) the property was `coordinates`.
+            let c = ctx.coordinate(p, ctx.property_name("coordinates", "coordinate", 20001), "socket_coordinate")?;
+            let c = c.ok_or_else(|| x.err(p, "missing the coordinate that switches it"))?;
             let range = x.fixed(p, "range", None)?;
             if range[0] > range[1] {
                 let r = Xml::child(p, "range").expect("read above");
@@ -350,7 +373,9 @@ fn read_point<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, p: N<'b, 'i>, report: &mut 
             let mut clamp = [None; 3];
             let mut coords = vec![];
             for (axis, a) in ["x", "y", "z"].iter().enumerate() {
-                let f = function_property(x, p, &format!("{a}_location"))?;
+                // Before Version 30000 the functions were XAttachment, YAttachment, ZAttachment.
+                let old = format!("{}Attachment", a.to_ascii_uppercase());
+                let f = function_property(x, p, ctx.property_name(&old, &format!("{a}_location"), 29999))?;
                 let c = ctx.coordinate(p, &format!("{a}_coordinate"), &format!("socket_{a}_coordinate"))?;
                 if let Some(c) = c {
                     coords.push(c);

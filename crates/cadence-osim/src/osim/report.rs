@@ -26,7 +26,7 @@ impl fmt::Display for Note {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Report {
     /// Elements that change the dynamics but are not (fully) represented in the model, e.g. a
-    /// locked or prescribed coordinate. With `ReadOptions::strict` the first one is an error.
+    /// prescribed coordinate. With `ReadOptions::strict` they are an error that lists them all.
     pub unsupported: Vec<Note>,
     /// Components this version does not read yet (forces, muscles, constraints, probes,
     /// controllers, markers, wrap objects, contact geometry): every one is listed.
@@ -39,6 +39,34 @@ pub struct Report {
 impl Report {
     pub fn is_clean(&self) -> bool {
         self.unsupported.is_empty() && self.ignored.is_empty() && self.warnings.is_empty()
+    }
+
+    /// The unsupported entries grouped by element type (in order of first appearance), each
+    /// group with its count and every entry's line, name and note: "N unsupported items of K
+    /// element types:" then one line per group and one per entry.
+    pub fn unsupported_by_element(&self) -> String {
+        let mut groups: Vec<(&str, Vec<&Note>)> = vec![];
+        for n in &self.unsupported {
+            match groups.iter_mut().find(|(e, _)| *e == n.element) {
+                Some((_, list)) => list.push(n),
+                None => groups.push((&n.element, vec![n])),
+            }
+        }
+        let total = self.unsupported.len();
+        let mut out = format!(
+            "{total} unsupported item{} of {} element type{}:",
+            if total == 1 { "" } else { "s" },
+            groups.len(),
+            if groups.len() == 1 { "" } else { "s" }
+        );
+        for (element, list) in &groups {
+            out.push_str(&format!("\n  {element} ({}):", list.len()));
+            for n in list {
+                let name = if n.name.is_empty() { String::new() } else { format!(" '{}'", n.name) };
+                out.push_str(&format!("\n    line {}{name}: {}", n.line, n.note));
+            }
+        }
+        out
     }
 }
 

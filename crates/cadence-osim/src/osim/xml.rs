@@ -30,11 +30,16 @@ impl<'a> Xml<'a> {
         self.line_starts.partition_point(|&s| s <= pos)
     }
 
+    /// The element's tag as written in the file (see [`escape_colons`]).
+    pub fn tag(node: N) -> String {
+        restore_colons(node.tag_name().name())
+    }
+
     /// `<Tag name="x">`, or `<tag>` for unnamed elements: how a node is named in messages.
     pub fn describe(node: N) -> String {
         match node.attribute("name") {
-            Some(n) => format!("<{} name=\"{}\">", node.tag_name().name(), n),
-            None => format!("<{}>", node.tag_name().name()),
+            Some(n) => format!("<{} name=\"{}\">", Self::tag(node), n),
+            None => format!("<{}>", Self::tag(node)),
         }
     }
 
@@ -57,18 +62,38 @@ impl<'a> Xml<'a> {
         node.children().filter(|c| c.is_element())
     }
 
-    /// Text of a child property, trimmed; `None` if the child is absent.
+    /// A child property element that holds a value: `None` if it is absent or empty
+    /// (`<x></x>`, `<x/>`, only white space), which OpenSim reads as unset, keeping the default.
+    pub fn property<'b, 'i>(node: N<'b, 'i>, tag: &str) -> Option<N<'b, 'i>> {
+        Self::child(node, tag).filter(|c| !is_empty(*c))
+    }
+
+    /// An error if property `tag` is present but empty: for the few properties that OpenSim's
+    /// upgrade of a pre-4.0 file reads as numbers itself (body inertias, joint placements),
+    /// where an empty one makes OpenSim 4.6 fail to load the file instead of keeping a default.
+    pub fn not_empty_in_upgrade(&self, node: N, tag: &str) -> Result<(), Error> {
+        match Self::child(node, tag) {
+            Some(c) if is_empty(c) => Err(self.err_in(
+                node,
+                c,
+                format!("<{tag}> is empty; expected numbers (OpenSim 4.6's upgrade of a pre-4.0 file reads it as numbers and refuses it too)"),
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// Text of a child property, trimmed; `None` if the child is absent or empty.
     pub fn text<'b>(node: N<'b, '_>, tag: &str) -> Option<&'b str> {
-        Self::child(node, tag).map(|c| c.text().unwrap_or("").trim())
+        Self::property(node, tag).map(|c| c.text().unwrap_or("").trim())
     }
 
     pub fn required<'b, 'i>(&self, node: N<'b, 'i>, tag: &str) -> Result<N<'b, 'i>, Error> {
         Self::child(node, tag).ok_or_else(|| self.err(node, format!("missing <{tag}>")))
     }
 
-    /// Whitespace-separated finite numbers of a child property.
+    /// Whitespace-separated finite numbers of a child property; `None` if absent or empty.
     pub fn numbers(&self, node: N, tag: &str) -> Result<Option<Vec<f64>>, Error> {
-        let Some(c) = Self::child(node, tag) else { return Ok(None) };
+        let Some(c) = Self::property(node, tag) else { return Ok(None) };
         let text = c.text().unwrap_or("");
         let mut out = vec![];
         for tok in text.split_whitespace() {
@@ -81,14 +106,17 @@ impl<'a> Xml<'a> {
         Ok(Some(out))
     }
 
-    /// A property of exactly `N` numbers, or `default` when absent.
+    /// A property of exactly `N` numbers, or `default` when absent or empty.
     pub fn fixed<const K: usize>(&self, node: N, tag: &str, default: Option<[f64; K]>) -> Result<[f64; K], Error> {
         match self.numbers(node, tag)? {
             Some(v) => v.try_into().map_err(|v: Vec<f64>| {
                 let c = Self::child(node, tag).expect("numbers() found it");
                 self.err_in(node, c, format!("expected {K} numbers, found {}", v.len()))
             }),
-            None => default.ok_or_else(|| self.err(node, format!("missing <{tag}>"))),
+            None => default.ok_or_else(|| match Self::child(node, tag) {
+                Some(c) => self.err_in(node, c, format!("<{tag}> is empty; expected {K} number(s) (it has no default)")),
+                None => self.err(node, format!("missing <{tag}>")),
+            }),
         }
     }
 
@@ -97,12 +125,11 @@ impl<'a> Xml<'a> {
     }
 
     pub fn boolean(&self, node: N, tag: &str, default: bool) -> Result<bool, Error> {
-        match Self::child(node, tag) {
+        match Self::property(node, tag) {
             None => Ok(default),
             Some(c) => match c.text().unwrap_or("").trim().to_ascii_lowercase().as_str() {
                 "true" | "1" => Ok(true),
                 "false" | "0" => Ok(false),
-                "" => Ok(default),
                 other => Err(self.err_in(node, c, format!("expected true or false, found '{other}'"))),
             },
         }
@@ -170,23 +197,45 @@ pub fn check_depth(text: &str) -> Result<(), (usize, String)> {
     Ok(())
 }
 
+/// The next `<` at or after `i` that opens a tag or a declaration (`<!DOCTYPE`, `<!ENTITY`),
+/// past comments, CDATA sections and processing instructions.
+fn next_tag(b: &[u8], mut i: usize) -> Option<usize> {
+    loop {
+        let s = b.get(i..)?.iter().position(|&c| c == b'<')? + i;
+        match skip_markup(b, s) {
+            Some(end) => i = end,
+            None => return Some(s),
+        }
+    }
+}
+
+/// Where a comment, CDATA section or processing instruction that starts at `s` ends (just past
+/// it, or the end of `b` if it is not closed); `None` if none starts there.
+fn skip_markup(b: &[u8], s: usize) -> Option<usize> {
+    let rest = &b[s..];
+    let (open, close): (&[u8], &[u8]) = if rest.starts_with(b"<!--") {
+        (b"<!--", b"-->")
+    } else if rest.starts_with(b"<![CDATA[") {
+        (b"<![CDATA[", b"]]>")
+    } else if rest.starts_with(b"<?") {
+        (b"<?", b"?>")
+    } else {
+        return None;
+    };
+    let from = s + open.len();
+    let found = b.get(from..).and_then(|r| r.windows(close.len()).position(|w| w == close));
+    Some(found.map_or(b.len(), |e| from + e + close.len()))
+}
+
 /// The deepest element nesting in `b` and, when `doctype` is allowed, the position and depth of
 /// the deepest entity value; an error once a start tag goes past [`MAX_DEPTH`].
 fn scan_depth(b: &[u8], doctype: bool) -> Result<(usize, Option<(usize, usize)>), (usize, String)> {
-    let find = |from: usize, pat: &[u8]| b.get(from..).and_then(|r| r.windows(pat.len()).position(|w| w == pat)).map(|i| from + i);
     let (mut depth, mut deepest) = (0usize, 0usize);
     let mut entity: Option<(usize, usize)> = None;
     let mut i = 0;
-    while let Some(s) = b.get(i..).and_then(|r| r.iter().position(|&c| c == b'<')).map(|k| i + k) {
+    while let Some(s) = next_tag(b, i) {
         let rest = &b[s..];
-        let skip_to = |pat: &[u8], from: usize| find(from, pat).map_or(b.len(), |e| e + pat.len());
-        if rest.starts_with(b"<!--") {
-            i = skip_to(b"-->", s + 4);
-        } else if rest.starts_with(b"<![CDATA[") {
-            i = skip_to(b"]]>", s + 9);
-        } else if rest.starts_with(b"<?") {
-            i = skip_to(b"?>", s + 2);
-        } else if rest.starts_with(b"<!") {
+        if rest.starts_with(b"<!") {
             // DOCTYPE (and, inside entity values, anything else starting with `<!`): up to the
             // '>' outside quotes and the internal subset's brackets.
             let (mut k, mut brackets) = (s + 2, 0usize);
@@ -237,6 +286,46 @@ fn scan_depth(b: &[u8], doctype: bool) -> Result<(usize, Option<(usize, usize)>)
         }
     }
     Ok((deepest, entity))
+}
+
+/// An element with no child elements and only white space as text: an unset property.
+fn is_empty(node: N) -> bool {
+    !node.children().any(|c| c.is_element() || (c.is_text() && c.text().is_some_and(|t| !t.trim().is_empty())))
+}
+
+/// Element names with colons, such as OpenSim's `<HuntCrossleyForce::ContactParametersSet>`:
+/// OpenSim's XML reader takes them as plain names, but an XML namespace reader takes the part
+/// before a colon for a namespace prefix and refuses the name. Every colon inside an element's
+/// name (start and end tags; not attribute values, text, comments, CDATA) becomes a `.`, a name
+/// character that OpenSim's names never contain, so the text keeps its length and every byte
+/// offset and line; [`restore_colons`] gives the name back for messages. `None` if there is none.
+pub fn escape_colons(text: &str) -> Option<String> {
+    let b = text.as_bytes();
+    let mut out: Option<Vec<u8>> = None;
+    let mut i = 0;
+    while let Some(s) = next_tag(b, i) {
+        let rest = &b[s..];
+        if rest.starts_with(b"<!") {
+            // A DOCTYPE: its entity values are left as they are.
+            i = s + 2;
+        } else {
+            let start = s + 1 + usize::from(rest.get(1) == Some(&b'/'));
+            let end = b[start..].iter().position(|c| c.is_ascii_whitespace() || matches!(c, b'>' | b'/' | b'<')).map_or(b.len(), |e| start + e);
+            for k in start..end {
+                if b[k] == b':' {
+                    out.get_or_insert_with(|| b.to_vec())[k] = b'.';
+                }
+            }
+            i = end;
+        }
+    }
+    // Only ASCII ':' bytes were replaced by ASCII '.', so the text is still UTF-8.
+    out.map(|v| String::from_utf8(v).expect("ASCII for ASCII keeps UTF-8"))
+}
+
+/// An element name as the file wrote it (see [`escape_colons`]).
+pub fn restore_colons(name: &str) -> String {
+    name.replace('.', ":")
 }
 
 /// Objects of an OpenSim `Set` element (`<XSet><objects>...</objects></XSet>`).

@@ -58,3 +58,13 @@ pub fn read_fixture(path: &Path) -> Vec<Sample> {
     }
     samples
 }
+
+/// The text of a file in tests/fixtures.
+pub fn fixture_text(name: &str) -> String {
+    std::fs::read_to_string(fixtures().join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Line (1-based) of the first occurrence of `needle` in `text`.
+pub fn line_of(text: &str, needle: &str) -> usize {
+    text[..text.find(needle).unwrap_or_else(|| panic!("{needle} not in text"))].matches('\n').count() + 1
+}

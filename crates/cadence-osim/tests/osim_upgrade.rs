@@ -1,0 +1,233 @@
+//! Files OpenSim 4.6 reads that are not plain 4.x: a 2.x file it upgrades, element names with
+//! `::`, empty property elements, CustomJoint axes with LinearFunctions of slope -1; and the
+//! files it refuses (too old, a 4.x layout labelled 3.x), which are refused here with a located
+//! error. Reference values from tools/reference/osim_reader_reference.py (OpenSim 4.6).
+
+mod common;
+
+use cadence_osim::osim::{MotionType, MuscleParams};
+use cadence_osim::storage::Table;
+use cadence_osim::{parse_osim, read_osim, Error, OsimModel, ReadOptions};
+use common::{fixture_text as fixture, line_of};
+use std::path::Path;
+
+fn parse(text: &str, strict: bool) -> Result<OsimModel, Error> {
+    parse_osim(text, Path::new("test.osim"), &ReadOptions { strict, ..Default::default() })
+}
+
+fn motion_code(m: MotionType) -> f64 {
+    match m {
+        MotionType::Rotational => 1.0,
+        MotionType::Translational => 2.0,
+        MotionType::Coupled => 3.0,
+    }
+}
+
+#[test]
+fn opensim_2x_file_reads_as_opensim_upgrades_it() {
+    let model = read_osim(common::fixtures().join("upgrade2x.osim"), &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let refs = common::read_fixture(&common::fixtures().join("upgrade2x_reader.csv"));
+    let r0 = &refs[0];
+    let get = |s: &common::Sample, q: &str, n: &str| *s.scalar.get(&(q.to_string(), n.to_string())).unwrap_or_else(|| panic!("no {q} for {n}"));
+    let mb = &model.multibody;
+    assert_eq!(model.version, 20301);
+    assert_eq!(mb.bodies.len() - 1, 3);
+    for b in mb.bodies.iter().skip(1) {
+        assert_eq!(b.mass, get(r0, "mass", &b.name), "{}", b.name);
+    }
+    // Motion types as OpenSim 4.6 classes them: slope -1 (with or without intercept) on a
+    // rotation axis is Rotational, slope 2 on a translation is Coupled.
+    for (c, info) in mb.coordinates.iter().zip(&model.coordinates) {
+        assert_eq!(motion_code(info.motion_type), get(r0, "motion_type", &c.name), "{}", c.name);
+        assert_eq!(c.locked as u8 as f64, get(r0, "locked", &c.name), "{}", c.name);
+        assert_eq!(c.default_value, get(r0, "default_value", &c.name), "{}", c.name);
+        assert_eq!(c.default_speed, 0.0, "{}: an empty default_speed_value keeps the default", c.name);
+        let range = |i: &str| r0.indexed[&("range".to_string(), c.name.clone(), i.to_string())];
+        assert_eq!(c.range, [range("0"), range("1")], "{}", c.name);
+    }
+    assert_eq!(model.muscles.len(), 2);
+    for m in &model.muscles {
+        let MuscleParams::Thelen2003(p) = &m.params else { panic!("{} is not a Thelen muscle", m.name) };
+        assert_eq!(p.max_isometric_force, get(r0, "max_isometric_force", &m.name));
+        assert_eq!(p.optimal_fiber_length, get(r0, "optimal_fiber_length", &m.name));
+        assert_eq!(p.tendon_slack_length, get(r0, "tendon_slack_length", &m.name));
+        // 2.x `pennation_angle`.
+        assert_eq!(p.pennation_angle_at_optimal, get(r0, "pennation_angle_at_optimal", &m.name), "{}", m.name);
+        // An empty <FmaxTendonStrain></FmaxTendonStrain> is OpenSim's default.
+        assert_eq!(p.to_thelen().fmax_tendon_strain, get(r0, "FmaxTendonStrain", &m.name), "{}", m.name);
+        assert_eq!(m.path.points.len(), 3, "{}", m.name);
+    }
+    // Path lengths (2.x MusclePointSet with and without a GeometryPath, a ConditionalPathPoint,
+    // a MovingPathPoint's XAttachment) and the CoordinateLimitForce on the slope -1 coordinate
+    // (limits in degrees) at the default pose and four more.
+    let limit = model.forces.iter().find(|f| f.element.name() == "knee_limit").expect("knee_limit");
+    let mut worst = [0.0f64; 2];
+    for (k, s) in refs.iter().enumerate() {
+        let mut q: Vec<f64> = mb.coordinates.iter().map(|c| c.default_value).collect();
+        let mut qd = vec![0.0; mb.nq()];
+        if k > 0 {
+            for (i, c) in mb.coordinates.iter().enumerate() {
+                if let Some(v) = s.scalar.get(&("q".to_string(), c.name.clone())) {
+                    q[i] = *v;
+                    qd[i] = get(s, "qd", &c.name);
+                }
+            }
+        }
+        let kin = mb.kinematics(&q, &qd, &vec![0.0; mb.nq()]);
+        for m in &model.muscles {
+            let err = (m.path.length(mb, &kin, &q) - get(s, "length", &m.name)).abs();
+            worst[0] = worst[0].max(err);
+        }
+        if k > 0 {
+            let applied = limit.element.apply(mb, &kin, &q, &qd, 0.0, 0.0);
+            let knee = mb.coordinate_index("knee_neg").unwrap();
+            let tau: f64 = applied.generalized.iter().filter(|(c, _)| *c == knee).map(|(_, t)| t).sum();
+            let want = get(s, "limit_force", "knee_limit");
+            assert!(want.abs() > 1.0, "pose {k}: the reference should be past a limit");
+            worst[1] = worst[1].max((tau - want).abs() / want.abs());
+        }
+    }
+    println!("upgrade2x: path lengths within {:.1e} m, limit force within {:.1e} (relative) of OpenSim 4.6", worst[0], worst[1]);
+    assert!(worst[0] < 1e-12, "path length error {}", worst[0]);
+    assert!(worst[1] < 1e-10, "limit force error {}", worst[1]);
+    // The HuntCrossleyForce (with its '::' parameter set) is read as a name and reported.
+    let hc = model.report.unsupported.iter().find(|n| n.element == "HuntCrossleyForce").expect("reported");
+    assert_eq!(hc.line, line_of(&fixture("upgrade2x.osim"), "<HuntCrossleyForce name"));
+}
+
+#[test]
+fn slope_minus_one_coordinates_of_subject_walk_are_rotations() {
+    let Some(d) = common::shared_data() else { return };
+    let model = read_osim(d.join("moco-examples/example3DWalking/subject_walk_scaled.osim"), &ReadOptions::default()).unwrap();
+    let refs = common::read_fixture(&common::fixtures().join("subject_walk_scaled_motion.csv"));
+    assert_eq!(refs[0].scalar.len(), model.coordinates.len());
+    for c in &model.coordinates {
+        assert_eq!(motion_code(c.motion_type), refs[0].scalar[&("motion_type".to_string(), c.name.clone())], "{}", c.name);
+    }
+    // A motion file in degrees converts them, as every other rotation.
+    let mut table = Table::new("walk.mot", std::iter::once("time".to_string()).chain(model.coordinate_names.iter().cloned()).skip(1).collect());
+    table.in_degrees = true;
+    table.push_row(0.0, &vec![30.0; model.coordinates.len()]).unwrap();
+    let tr = model.coordinate_trajectories(&table).unwrap();
+    for name in ["hip_adduction_l", "hip_rotation_l", "hip_adduction_r"] {
+        let i = model.coordinate_names.iter().position(|n| n == name).unwrap();
+        assert!((tr.q[i][0] - 30f64.to_radians()).abs() < 1e-15, "{name}: {}", tr.q[i][0]);
+    }
+    // The kinematics keep the slope: hip_adduction_l at +0.3 turns the left femur as
+    // hip_adduction_r at -0.3 would in the mirror image (same angle about the mirrored axis).
+    let mb = &model.multibody;
+    let add_l = mb.coordinate_index("hip_adduction_l").unwrap();
+    let joint = &mb.joints[mb.coordinates[add_l].joint];
+    let axis = joint.axes.iter().find(|a| a.coordinate == Some(add_l)).unwrap();
+    assert_eq!(axis.function.value(0.3), -0.3);
+}
+
+#[test]
+fn element_names_with_colons_are_names() {
+    let text = fixture("joints4.osim").replacen(
+        "<JointSet name=\"jointset\">",
+        "<Foo::BarSet name=\"x\">\n<objects><Foo::Bar name=\"y\"/></objects>\n</Foo::BarSet>\n<a:b/>\n<JointSet name=\"jointset\">",
+        1,
+    );
+    let m = parse(&text, false).unwrap_or_else(|e| panic!("{e}"));
+    let line = line_of(&text, "<Foo::BarSet");
+    let n = m.report.unsupported.iter().find(|n| n.line == line).expect("the unknown element is reported");
+    assert_eq!((n.element.as_str(), n.name.as_str()), ("Foo::BarSet", "x"));
+    assert!(m.report.unsupported.iter().any(|n| n.element == "a:b" && n.line == line + 3), "{}", m.report);
+    // Messages name the element as written.
+    let e = parse(&text, true).unwrap_err();
+    assert!(e.message.contains("Foo::BarSet (1):") && e.message.contains("a:b (1):"), "{e}");
+    // Colons in text, attribute values and comments are left alone.
+    let text = fixture("joints4.osim").replacen("<JointSet name=\"jointset\">", "<!-- a::b --><Thing name=\"p::q\">x::y</Thing><JointSet name=\"jointset\">", 1);
+    let m = parse(&text, false).unwrap();
+    assert!(m.report.unsupported.iter().any(|n| n.element == "Thing" && n.name == "p::q"), "{}", m.report);
+}
+
+#[test]
+fn empty_property_elements_keep_their_default() {
+    let text = fixture("joints4.osim");
+    let base = parse(&text, false).unwrap();
+    // A property with a value that is not its default, emptied or self-closed, reads as if absent.
+    for (tag, value, empty) in [
+        ("default_speed_value", "0.5", "<default_speed_value></default_speed_value>"),
+        ("clamped", "true", "<clamped/>"),
+        ("range", "-1.5 1.5", "<range>  </range>"),
+    ] {
+        let start = text.find(&format!("<{tag}>{value}<")).unwrap_or_else(|| panic!("{tag}"));
+        let end = start + text[start..].find(&format!("</{tag}>")).unwrap() + tag.len() + 3;
+        let emptied = format!("{}{empty}{}", &text[..start], &text[end..]);
+        let absent = format!("{}{}", &text[..start], &text[end..]);
+        let (a, b) = (parse(&emptied, false).unwrap_or_else(|e| panic!("{tag}: {e}")), parse(&absent, false).unwrap());
+        let c = |m: &OsimModel| m.multibody.coordinates.iter().map(|c| format!("{c:?}")).collect::<Vec<_>>();
+        assert_eq!(c(&a), c(&b), "{tag}");
+        assert_ne!(c(&a), c(&base), "{tag}: the test should change something");
+    }
+    // A required property left empty is an error that says so.
+    let start = text.find("<mass>").unwrap();
+    let end = start + text[start..].find("</mass>").unwrap() + 7;
+    let bad = format!("{}<mass/>{}", &text[..start], &text[end..]);
+    let e = parse(&bad, false).unwrap_err();
+    assert_eq!(e.line, Some(line_of(&bad, "<mass/>")));
+    assert!(e.message.contains("<mass> is empty"), "{e}");
+    // In a pre-4.0 file OpenSim's upgrade reads inertias and joint placements as numbers and
+    // refuses empty ones (checked with OpenSim 4.6); so does the reader, at the element.
+    let v3 = fixture("joints3.osim");
+    for (from, to) in [("<inertia_xy>0.004</inertia_xy>", "<inertia_xy></inertia_xy>"), ("<location_in_parent>0.1 0.9 -0.05</location_in_parent>", "<location_in_parent/>")] {
+        let bad = v3.replacen(from, to, 1);
+        let e = parse(&bad, false).unwrap_err();
+        assert_eq!(e.line, Some(line_of(&bad, to)), "{e}");
+        assert!(e.message.contains("is empty") && e.message.contains("OpenSim 4.6"), "{e}");
+    }
+}
+
+#[test]
+fn files_opensim_refuses_are_refused_with_the_reason() {
+    // Older than OpenSim 1.9.1.
+    let old = fixture("upgrade2x.osim").replacen("Version=\"20301\"", "Version=\"10600\"", 1);
+    let e = parse(&old, false).unwrap_err();
+    assert_eq!(e.line, Some(line_of(&old, "<OpenSimDocument")));
+    assert!(e.message.contains("Version=\"10600\"") && e.message.contains("OpenSim 3.3"), "{e}");
+    // A 4.x layout (model-level JointSet, no <Joint> in the bodies) labelled 3.x: OpenSim 4.6
+    // fails on it; it used to load here as a model with no bodies.
+    let v4 = fixture("joints4.osim");
+    for version in ["30000", "20303"] {
+        let labelled = v4.replacen("Version=\"40000\"", &format!("Version=\"{version}\""), 1);
+        let e = parse(&labelled, false).unwrap_err();
+        assert_eq!(e.line, Some(line_of(&labelled, "<JointSet")), "{e}");
+        assert!(e.message.contains("model-level <JointSet>") && e.message.contains(version), "{e}");
+    }
+    // Bodies but no joint at all: an error, not an empty model.
+    let v3 = fixture("joints3.osim");
+    let mut no_joints = v3.clone();
+    while let Some(a) = no_joints.find("<Joint>") {
+        let b = a + no_joints[a..].find("</Joint>").unwrap() + "</Joint>".len();
+        no_joints.replace_range(a..b, "<Joint />");
+    }
+    let e = parse(&no_joints, false).unwrap_err();
+    assert_eq!(e.line, Some(line_of(&no_joints, "<Body name=\"thigh\"")), "{e}");
+    assert!(e.message.contains("none of the") && e.message.contains("connected to ground"), "{e}");
+    // An empty model (no bodies at all) is still a model.
+    let empty = "<OpenSimDocument Version=\"40000\"><Model name=\"e\"><BodySet><objects/></BodySet></Model></OpenSimDocument>";
+    assert_eq!(parse(empty, false).unwrap().multibody.bodies.len(), 1);
+}
+
+#[test]
+fn strict_lists_every_unsupported_item_grouped() {
+    let text = fixture("upgrade2x.osim").replacen(
+        "<HuntCrossleyForce name=\"heel_contact\">",
+        "<BushingForce name=\"b1\"/>\n\t\t\t\t<BushingForce name=\"b2\"/>\n\t\t\t\t<HuntCrossleyForce name=\"heel_contact\">",
+        1,
+    );
+    let lenient = parse(&text, false).unwrap();
+    let e = parse(&text, true).unwrap_err();
+    assert_eq!(e.line, Some(lenient.report.unsupported[0].line));
+    let n = lenient.report.unsupported.len();
+    assert!(n >= 3, "{}", lenient.report);
+    assert!(e.message.starts_with(&format!("unsupported (strict mode): {n} unsupported items of ")), "{e}");
+    assert!(e.message.contains("\n  BushingForce (2):\n    line "), "{e}");
+    assert!(e.message.contains(&format!("line {} 'b2'", line_of(&text, "\"b2\""))), "{e}");
+    assert!(e.message.contains("\n  HuntCrossleyForce (1):"), "{e}");
+    for note in &lenient.report.unsupported {
+        assert!(e.message.contains(&format!("line {}", note.line)), "{note} missing from {e}");
+    }
+}
