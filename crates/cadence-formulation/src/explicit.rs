@@ -57,6 +57,12 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
         ));
     }
     let mb = &model.multibody;
+    if let Some(c) = mb.coordinates.iter().find(|c| c.locked) {
+        return Err(format!(
+            "coordinate '{}' is locked: the forward-dynamics form cannot hold it fixed; the implicit formulation and the explicit one with solved accelerations (task.accelerations = \"solved\") hold it at its default value",
+            c.name
+        ));
+    }
     let nq = mb.nq();
     let mut prob = Problem::new(duration);
     let mut lay = VariableLayout::default();

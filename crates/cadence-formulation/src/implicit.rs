@@ -88,11 +88,16 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
     if !(bounds.multiplier_scale > 0.0) {
         return Err(format!("multiplier scale must be positive, got {}", bounds.multiplier_scale));
     }
+    // A locked coordinate (OpenSim's `locked`) is held at its default value: its value, speed and
+    // acceleration are fixed by their bounds, and its equation-of-motion row is left free, the
+    // lock's reaction taking whatever generalized force the rest of the model puts on it.
     for c in &mb.coordinates {
-        lay.q.push(prob.add_state(VarSpec::new(c.name.clone(), c.range[0], c.range[1])));
+        let [lo, hi] = if c.locked { [c.default_value; 2] } else { c.range };
+        lay.q.push(prob.add_state(VarSpec::new(c.name.clone(), lo, hi)));
     }
     for c in &mb.coordinates {
-        lay.qd.push(prob.add_state(VarSpec::new(format!("{}_speed", c.name), -bounds.speed, bounds.speed)));
+        let s = if c.locked { 0.0 } else { bounds.speed };
+        lay.qd.push(prob.add_state(VarSpec::new(format!("{}_speed", c.name), -s, s)));
     }
     for m in &model.muscles {
         lay.a.push(prob.add_state(VarSpec::new(format!("{}_activation", m.name), bounds.activation[0], bounds.activation[1])));
@@ -107,7 +112,8 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
         }));
     }
     for c in &mb.coordinates {
-        lay.qdd.push(prob.add_control(VarSpec::new(format!("{}_accel", c.name), -bounds.acceleration, bounds.acceleration)));
+        let a = if c.locked { 0.0 } else { bounds.acceleration };
+        lay.qdd.push(prob.add_control(VarSpec::new(format!("{}_accel", c.name), -a, a)));
     }
     for m in &model.muscles {
         lay.e.push(prob.add_control(VarSpec::new(format!("{}_excitation", m.name), bounds.activation[0], bounds.activation[1])));
@@ -229,11 +235,12 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
         let block = Arc::new(PassiveForceBlock { model: model.clone(), mask: mb.coordinate_mask(&coords), element: k, coords: coords.clone() });
         parts.push(PathPart { term: Term::new(format!("force {}", f.name()), block, inputs), rows: coords, coef: -1.0 });
     }
+    let free = |c: &cadence_model::multibody::Coordinate, v: f64| if c.locked { v } else { 0.0 };
     prob.path.push(PathConstraint {
         name: "equations of motion".into(),
         parts,
-        lower: vec![0.0; nq],
-        upper: vec![0.0; nq],
+        lower: mb.coordinates.iter().map(|c| free(c, f64::NEG_INFINITY)).collect(),
+        upper: mb.coordinates.iter().map(|c| free(c, f64::INFINITY)).collect(),
         points: Points::All,
         scale: 1.0,
     });

@@ -192,13 +192,15 @@ fn unsupported_elements_are_reported_and_strict_refuses_them() {
         .replacen("<JointSet name=\"jointset\">", "<Frobnicator name=\"f\" />\n\t\t<JointSet name=\"jointset\">", 1);
     let m = parse(&bad, false).unwrap();
     let notes: Vec<String> = m.report.unsupported.iter().map(|n| n.to_string()).collect();
-    assert!(notes.iter().any(|n| n.starts_with("Coordinate 'a_q'") && n.contains("locked")), "{notes:?}");
+    // A locked coordinate is held fixed by the formulations: a warning, not unsupported.
+    assert!(!notes.iter().any(|n| n.contains("locked")), "{notes:?}");
+    assert!(m.report.warnings.iter().any(|n| n.element == "Coordinate" && n.name == "a_q" && n.note.starts_with("locked: a study holds it")), "{}", m.report);
     assert!(notes.iter().any(|n| n.starts_with("Body 'floating'")), "{notes:?}");
     assert!(notes.iter().any(|n| n.starts_with("Frobnicator 'f'")), "{notes:?}");
     assert!(m.multibody.coordinates[m.multibody.coordinate_index("a_q").unwrap()].locked);
     let e = parse(&bad, true).unwrap_err();
     assert!(e.message.contains("strict"), "{e}");
-    assert_eq!(e.line, Some(line_of(&bad, "<locked>true") - 5), "{e}");
+    assert_eq!(e.line, Some(line_of(&bad, "<Body name=\"floating\"")), "{e}");
 }
 
 /// No input makes the reader panic: every prefix of a model, and every model with one line removed.

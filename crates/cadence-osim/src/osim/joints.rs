@@ -264,7 +264,16 @@ fn read_coordinate<'b, 'i>(x: &Xml, c: N<'b, 'i>, report: &mut Report) -> Result
         report.unsupported.push(Note { element: "Coordinate".into(), name: name.into(), line: x.line(c), note: what.into() })
     };
     if coordinate.locked {
-        note(report, "locked: kept in Coordinate::locked, but the multibody dynamics does not hold it fixed");
+        report.warnings.push(Note {
+            element: "Coordinate".into(),
+            name: name.into(),
+            line: x.line(c),
+            note: format!(
+                "locked: a study holds it at its default value {} (value, speed and acceleration fixed, its equation of motion \
+                 left to the lock's reaction); Multibody's own dynamics (Coordinate::locked) do not",
+                coordinate.default_value
+            ),
+        });
     }
     let has_prescribed_fn = Xml::child(c, "prescribed_function").is_some_and(|p| Xml::elements(p).next().is_some());
     if x.boolean(c, "prescribed", false)? && has_prescribed_fn {

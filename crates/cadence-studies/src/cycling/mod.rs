@@ -354,11 +354,13 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     task.effort.add_to(&mut problem, &model, &vars);
 
     // Periodicity: states return to their start, the crank `revolutions` turns further. A
-    // motor-held crank is periodic through its bounds already (rows for it would be dependent).
+    // motor-held crank and a locked coordinate are periodic through their bounds already (rows
+    // for them would be dependent).
     let mut periodic: Vec<(VarRef, f64)> = vec![];
     if task.periodic {
+        let locked: Vec<usize> = model.multibody.coordinates.iter().enumerate().filter(|(_, c)| c.locked).flat_map(|(k, _)| [vars.q[k], vars.qd[k]]).collect();
         for i in 0..problem.states.len() {
-            if isokinetic && (i == vars.q[crank] || i == vars.qd[crank]) {
+            if (isokinetic && (i == vars.q[crank] || i == vars.qd[crank])) || locked.contains(&i) {
                 continue;
             }
             periodic.push((VarRef::State(i), if i == vars.q[crank] { sweep } else { 0.0 }));
