@@ -128,6 +128,16 @@ fn strict_turns_unsupported_into_an_error() {
     let (out, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "stdout:\n{out}\nstderr:\n{err}");
     assert!(err.starts_with("error: ") && err.contains(&p.display().to_string()) && err.contains("FancyNewSet"), "{err}");
+
+    // Every unsupported item, grouped by element type with counts.
+    let two_more = format!("{}\n<FancyNewSet name=\"fancy2\"/>\n<OtherSet name=\"o\"/>{}", &full[..close], &full[close..]);
+    let text_with_three = two_more.replacen("<FancyNewSet name=\"fancy2\"/>", "<FancyNewSet name=\"fancy\"/>\n<FancyNewSet name=\"fancy2\"/>", 1);
+    let p = temp_file("three_unknown.osim", &text_with_three);
+    let o = cadence(&["inspect", p.to_str().unwrap(), "--strict"]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("3 unsupported items of 2 element types:\n  FancyNewSet (2):\n    line "), "{err}");
+    assert!(err.contains("'fancy2'") && err.contains("\n  OtherSet (1):\n    line "), "{err}");
 }
 
 #[test]

@@ -21,7 +21,14 @@ impl Rng {
 /// Byte ranges of the sections the mutations target.
 fn sections(text: &str) -> Vec<(usize, usize)> {
     let mut out = vec![];
-    for (open, close) in [("<ForceSet", "</ForceSet>"), ("<ConstraintSet", "</ConstraintSet>"), ("<ProbeSet", "</ProbeSet>"), ("<WrapObjectSet", "</WrapObjectSet>")] {
+    for (open, close) in [
+        ("<ForceSet", "</ForceSet>"),
+        ("<ConstraintSet", "</ConstraintSet>"),
+        ("<ProbeSet", "</ProbeSet>"),
+        ("<WrapObjectSet", "</WrapObjectSet>"),
+        ("<SpatialTransform", "</SpatialTransform>"),
+        ("<CoordinateSet", "</CoordinateSet>"),
+    ] {
         let mut from = 0;
         while let Some(a) = text[from..].find(open).map(|i| i + from) {
             let Some(b) = text[a..].find(close).map(|i| i + a + close.len()) else { break };
@@ -58,7 +65,48 @@ fn mutate(text: &str, rng: &mut Rng) -> String {
     while !s.is_char_boundary(pos) {
         pos -= 1;
     }
-    match rng.below(7) {
+    match rng.below(11) {
+        7 => {
+            // Empty an element: `<x>v</x>` to `<x></x>` or `<x/>`.
+            if let Some(gt) = s[pos..b].find('>').map(|i| i + pos + 1) {
+                if let Some(lt) = s[gt..].find("</").map(|i| i + gt) {
+                    if !s[gt..lt].contains('<') {
+                        let open_start = s[..gt].rfind('<').unwrap_or(gt);
+                        let tag: String = s[open_start + 1..gt - 1].split_whitespace().next().unwrap_or("").to_string();
+                        let close_end = s[lt..].find('>').map_or(lt, |i| lt + i + 1);
+                        if rng.below(2) == 0 || tag.is_empty() || tag.starts_with('/') {
+                            s.replace_range(gt..lt, "");
+                        } else {
+                            s.replace_range(open_start..close_end, &format!("<{tag}/>"));
+                        }
+                    }
+                }
+            }
+        }
+        8 => {
+            // Colons in an element name, in one tag or both.
+            if let Some(i) = s[pos..b].find('<').map(|i| i + pos + 1) {
+                if s[i..].starts_with(|c: char| c.is_ascii_alphabetic()) {
+                    s.insert_str(i + 1, ["::", ":", "::x::"][rng.below(3)]);
+                }
+            }
+        }
+        9 => {
+            // Another file version (pre-3.0 reading, the 4.x layout check, refusals).
+            if let Some(i) = s.find("Version=\"").map(|i| i + 9) {
+                if let Some(j) = s[i..].find('"').map(|j| j + i) {
+                    s.replace_range(i..j, ["10600", "10901", "20001", "20301", "20303", "29999", "30000", "30505", "40000", "abc", ""][rng.below(11)]);
+                }
+            }
+        }
+        10 => {
+            // A transform axis function of slope -1, 1, 2 or 0.
+            if let Some(i) = s[pos..b].find("<coefficients>").map(|i| i + pos + 14) {
+                if let Some(j) = s[i..].find('<').map(|j| j + i) {
+                    s.replace_range(i..j, [" -1 0", " 1 0.2", " 2 0", " 0 0", " -1", ""][rng.below(6)]);
+                }
+            }
+        }
         0 => {
             // Replace the number (or word) at or after pos inside an element's text.
             if let Some(gt) = s[pos..b].find('>').map(|i| i + pos + 1) {
@@ -165,6 +213,9 @@ fn fuzz(name: &str, text: &str, cases: usize, seed: u64) {
 fn mutated_force_sections_never_panic() {
     let wraps4 = std::fs::read_to_string(common::fixtures().join("wraps4.osim")).unwrap();
     fuzz("wraps4.osim", &wraps4, 400, 1);
+    // A 2.x file with '::' names, empty elements, slope -1 axes, a locked coordinate.
+    let upgrade = std::fs::read_to_string(common::fixtures().join("upgrade2x.osim")).unwrap();
+    fuzz("upgrade2x.osim", &upgrade, 600, 5);
     let Some(d) = common::shared_data() else { return };
     for (rel, seed) in [("park2020/Pedaling_Model.osim", 2), ("opensim-models/arm26.osim", 3), ("opensim-models/leg6dof9musc.osim", 4)] {
         let text = std::fs::read_to_string(d.join(rel)).unwrap();

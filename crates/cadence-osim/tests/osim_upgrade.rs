@@ -137,6 +137,11 @@ fn element_names_with_colons_are_names() {
     // Messages name the element as written.
     let e = parse(&text, true).unwrap_err();
     assert!(e.message.contains("Foo::BarSet (1):") && e.message.contains("a:b (1):"), "{e}");
+    // XML errors name them as written too.
+    let bad = fixture("joints4.osim").replacen("<JointSet name=\"jointset\">", "<Foo::Bar>\n</Foo::Baz>\n<JointSet name=\"jointset\">", 1);
+    let e = parse(&bad, false).unwrap_err();
+    assert_eq!(e.line, Some(line_of(&bad, "</Foo::Baz>")), "{e}");
+    assert!(e.message.contains("'Foo::Bar'") && e.message.contains("'Foo::Baz'"), "{e}");
     // Colons in text, attribute values and comments are left alone.
     let text = fixture("joints4.osim").replacen("<JointSet name=\"jointset\">", "<!-- a::b --><Thing name=\"p::q\">x::y</Thing><JointSet name=\"jointset\">", 1);
     let m = parse(&text, false).unwrap();
@@ -206,6 +211,25 @@ fn files_opensim_refuses_are_refused_with_the_reason() {
     let e = parse(&no_joints, false).unwrap_err();
     assert_eq!(e.line, Some(line_of(&no_joints, "<Body name=\"thigh\"")), "{e}");
     assert!(e.message.contains("none of the") && e.message.contains("connected to ground"), "{e}");
+    // A pre-4.0 file labelled 4.x: the message says what the bodies hold.
+    let e = parse(&v3.replacen("Version=\"30000\"", "Version=\"40000\"", 1), false).unwrap_err();
+    assert!(e.message.contains("the bodies hold <Joint> elements") && e.message.contains("Version=\"40000\""), "{e}");
+    // A file of 2.3.1 or before that already uses the later names is read under those names,
+    // as OpenSim's renames then find nothing to rename.
+    let later_names = fixture("joints3.osim").replacen("Version=\"30000\"", "Version=\"20301\"", 1);
+    assert_eq!(parse(&later_names, false).unwrap().multibody.nq(), parse(&fixture("joints3.osim"), false).unwrap().multibody.nq());
+    // (In a GeometryPath only: a PathPointSet held by the muscle itself is not moved into one, by
+    // OpenSim either.)
+    let text = fixture("upgrade2x.osim");
+    let at = text.find("<Thelen2003Muscle name=\"extensor\">").unwrap();
+    let renamed = text[at..].replace("MusclePointSet", "PathPointSet").replace("<pennation_angle>", "<pennation_angle_at_optimal>");
+    let m = parse(&format!("{}{}", &text[..at], renamed.replace("</pennation_angle>", "</pennation_angle_at_optimal>")), false).unwrap_or_else(|e| panic!("{e}"));
+    let MuscleParams::Thelen2003(p) = &m.muscles[1].params else { panic!() };
+    assert_eq!((p.pennation_angle_at_optimal, m.muscles[1].path.points.len()), (0.05, 3));
+    let flexor = text.find("<Thelen2003Muscle name=\"flexor\">").unwrap();
+    let held = format!("{}{}{}", &text[..flexor], text[flexor..at].replace("MusclePointSet", "PathPointSet"), &text[at..]);
+    let e = parse(&held, false).unwrap_err();
+    assert_eq!(e.line, Some(line_of(&held, "<Thelen2003Muscle name=\"flexor\"")), "{e}");
     // An empty model (no bodies at all) is still a model.
     let empty = "<OpenSimDocument Version=\"40000\"><Model name=\"e\"><BodySet><objects/></BodySet></Model></OpenSimDocument>";
     assert_eq!(parse(empty, false).unwrap().multibody.bodies.len(), 1);

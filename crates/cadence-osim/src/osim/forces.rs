@@ -538,7 +538,7 @@ fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &st
     let lopt = finite_positive(x, node, "optimal_fiber_length", Some(0.1))?;
     let lts = finite_positive(x, node, "tendon_slack_length", Some(0.2))?;
     // Up to Version 20301 (OpenSim 2.3.1) the property was `pennation_angle`.
-    let pennation = ctx.property_name("pennation_angle", "pennation_angle_at_optimal", 20301);
+    let pennation = ctx.property_name(node, "pennation_angle", "pennation_angle_at_optimal", 20301);
     let alpha = x.scalar(node, pennation, Some(0.0))?;
     if !(0.0..std::f64::consts::FRAC_PI_2).contains(&alpha) {
         let c = Xml::child(node, pennation).expect("a value was read");

@@ -135,7 +135,14 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
     let text = escaped.as_deref().unwrap_or(text);
     let opts = roxmltree::ParsingOptions { allow_dtd: true, ..Default::default() };
     let doc = roxmltree::Document::parse_with_options(text, opts)
-        .map_err(|e| Error::new(path, Some(e.pos().row as usize), None, format!("not well-formed XML: {e}")))?;
+        .map_err(|e| {
+            // Names in the message as the file writes them.
+            let mut m = e.to_string();
+            if escaped.is_some() {
+                m = m.split('\'').enumerate().map(|(i, part)| if i % 2 == 1 { xml::restore_colons(part) } else { part.to_string() }).collect::<Vec<_>>().join("'");
+            }
+            Error::new(path, Some(e.pos().row as usize), None, format!("not well-formed XML: {m}"))
+        })?;
     let root = doc.root_element();
     if root.tag_name().name() != "OpenSimDocument" {
         return Err(x.err(root, "expected <OpenSimDocument> as the root element"));
@@ -192,8 +199,11 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
                  (expected each body's joint: in {})",
                 defined_bodies.len(),
                 match dialect {
-                    Dialect::V3 => "its <Joint> element, with <parent_body>",
-                    Dialect::V4 => "the model's <JointSet>, with socket_parent_frame and socket_child_frame",
+                    Dialect::V3 => "its <Joint> element, with <parent_body>".to_string(),
+                    Dialect::V4 if defined_bodies.iter().any(|b| Xml::child(*b, "Joint").is_some_and(|j| Xml::elements(j).next().is_some())) => format!(
+                        "the model's <JointSet>; the bodies hold <Joint> elements, the layout before 4.0: is Version=\"{version}\" right?"
+                    ),
+                    Dialect::V4 => "the model's <JointSet>, with socket_parent_frame and socket_child_frame".to_string(),
                 }
             ),
         ));

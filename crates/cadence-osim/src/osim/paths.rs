@@ -44,10 +44,11 @@ pub struct PathContext<'a, 'b, 'i> {
 }
 
 impl PathContext<'_, '_, '_> {
-    /// The tag of a property that OpenSim renamed when it upgrades a file older than
-    /// `renamed_after` (the last version with the old name): `old` for such a file, else `new`.
-    pub fn property_name<'s>(&self, old: &'s str, new: &'s str, renamed_after: u32) -> &'s str {
-        if self.version <= renamed_after {
+    /// The tag of a property of `owner` that OpenSim renames when it upgrades a file up to
+    /// Version `renamed_after` (the last version with the old name): `old` if such a file has
+    /// it (OpenSim renames it), else `new` (a rename that finds nothing leaves the new name).
+    pub fn property_name<'s>(&self, owner: N, old: &'s str, new: &'s str, renamed_after: u32) -> &'s str {
+        if self.version <= renamed_after && Xml::child(owner, old).is_some() {
             old
         } else {
             new
@@ -235,12 +236,12 @@ fn non_negative(x: &Xml, node: N, tag: &str, default: Option<f64>) -> Result<f64
 /// muscle itself, without a GeometryPath; OpenSim's upgrade renames and moves them.
 pub fn read_path<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, owner: N<'b, 'i>, report: &mut Report) -> Result<GeometryPath, Error> {
     let x = ctx.x;
-    let points_tag = ctx.property_name("MusclePointSet", "PathPointSet", 20301);
-    let wraps_tag = ctx.property_name("MuscleWrapSet", "PathWrapSet", 20301);
     let gp = match Xml::child(owner, "GeometryPath") {
-        None if ctx.version <= 20301 && Xml::child(owner, points_tag).is_some() => owner,
+        None if ctx.version <= 20301 && Xml::child(owner, "MusclePointSet").is_some() => owner,
         _ => x.required(owner, "GeometryPath")?,
     };
+    let points_tag = ctx.property_name(gp, "MusclePointSet", "PathPointSet", 20301);
+    let wraps_tag = ctx.property_name(gp, "MuscleWrapSet", "PathWrapSet", 20301);
     let set = x.required(gp, points_tag)?;
     let nodes: Vec<N> = set_objects(set).collect();
     let mut points = vec![];
@@ -358,7 +359,7 @@ fn read_point<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, p: N<'b, 'i>, report: &mut 
         "PathPoint" => Ok(PathPoint::fixed(body, located(x.fixed(p, "location", Some([0.0; 3]))?))),
         "ConditionalPathPoint" => {
             // Up to Version 20001 (OpenSim 2.0.1) the property was `coordinates`.
-            let c = ctx.coordinate(p, ctx.property_name("coordinates", "coordinate", 20001), "socket_coordinate")?;
+            let c = ctx.coordinate(p, ctx.property_name(p, "coordinates", "coordinate", 20001), "socket_coordinate")?;
             let c = c.ok_or_else(|| x.err(p, "missing the coordinate that switches it"))?;
             let range = x.fixed(p, "range", None)?;
             if range[0] > range[1] {
@@ -375,7 +376,7 @@ fn read_point<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, p: N<'b, 'i>, report: &mut 
             for (axis, a) in ["x", "y", "z"].iter().enumerate() {
                 // Before Version 30000 the functions were XAttachment, YAttachment, ZAttachment.
                 let old = format!("{}Attachment", a.to_ascii_uppercase());
-                let f = function_property(x, p, ctx.property_name(&old, &format!("{a}_location"), 29999))?;
+                let f = function_property(x, p, ctx.property_name(p, &old, &format!("{a}_location"), 29999))?;
                 let c = ctx.coordinate(p, &format!("{a}_coordinate"), &format!("socket_{a}_coordinate"))?;
                 if let Some(c) = c {
                     coords.push(c);
