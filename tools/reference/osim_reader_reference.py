@@ -21,6 +21,11 @@ subject_walk_scaled_motion.csv: sample 0, motion_type per coordinate of the shar
   moco-examples/example3DWalking/subject_walk_scaled.osim (hip_adduction_l and hip_rotation_l
   drive their axes through LinearFunctions of slope -1).
 
+Falisse_et_al_2022_actuators.csv: sample 0, per ActivationCoordinateActuator of the shared
+  predsim/Falisse_et_al_2022/Falisse_et_al_2022.osim: optimal_force, activation_time_constant,
+  default_activation, min_control, max_control; actuation (computeActuation) with activation
+  0.37, and the activation's derivative with that activation and control 0.8.
+
 Run from the repository root:  python3 tools/reference/osim_reader_reference.py
 """
 
@@ -42,6 +47,11 @@ POSES = [
 ]
 # knee_neg speed per pose (rad/s), for the limit force's damping.
 SPEEDS = [0.5, -1.0, 2.0, 0.3]
+
+
+def scalars(name, values):
+    """Sample-0 rows (quantity -> value) for one component."""
+    return [(0, q, name, "", v) for q, v in values.items()]
 
 
 def motion_type(c):
@@ -67,14 +77,14 @@ def reader(stem, path):
         m = muscles.get(i)
         t = osim.Thelen2003Muscle.safeDownCast(m)
         n = m.getName()
-        rows += [
-            (0, "max_isometric_force", n, "", m.getMaxIsometricForce()),
-            (0, "optimal_fiber_length", n, "", m.getOptimalFiberLength()),
-            (0, "tendon_slack_length", n, "", m.getTendonSlackLength()),
-            (0, "pennation_angle_at_optimal", n, "", m.getPennationAngleAtOptimalFiberLength()),
-            (0, "FmaxTendonStrain", n, "", t.get_FmaxTendonStrain()),
-            (0, "length", n, "", m.getLength(state)),
-        ]
+        rows += scalars(n, {
+            "max_isometric_force": m.getMaxIsometricForce(),
+            "optimal_fiber_length": m.getOptimalFiberLength(),
+            "tendon_slack_length": m.getTendonSlackLength(),
+            "pennation_angle_at_optimal": m.getPennationAngleAtOptimalFiberLength(),
+            "FmaxTendonStrain": t.get_FmaxTendonStrain(),
+            "length": m.getLength(state),
+        })
     limit = osim.CoordinateLimitForce.safeDownCast(model.getForceSet().get("knee_limit"))
     for k, (pose, speed) in enumerate(zip(POSES, SPEEDS), start=1):
         for n, v in pose.items():
@@ -105,6 +115,36 @@ def motion_types(stem, path):
     write_fixture(os.path.join(FIXTURES, f"{stem}_motion.csv"), rows)
 
 
+# Fixture quantity -> OpenSim getter.
+ACTUATOR_PROPERTIES = {
+    "optimal_force": "getOptimalForce",
+    "activation_time_constant": "get_activation_time_constant",
+    "default_activation": "get_default_activation",
+    "min_control": "getMinControl",
+    "max_control": "getMaxControl",
+}
+
+
+def actuators(stem, path):
+    model = osim.Model(path)
+    state = model.initSystem()
+    acts = [a for a in (model.getActuators().get(i) for i in range(model.getActuators().getSize())) if a.getConcreteClassName() == "ActivationCoordinateActuator"]
+    controls = model.updControls(state)
+    for a in acts:
+        a.setStateVariableValue(state, "activation", 0.37)
+        a.setControls(osim.Vector(1, 0.8), controls)
+    model.setControls(state, controls)
+    model.realizeAcceleration(state)
+    rows = []
+    for a in acts:
+        c = osim.ActivationCoordinateActuator.safeDownCast(a)
+        n = c.getName()
+        rows += scalars(n, {q: getattr(c, getter)() for q, getter in ACTUATOR_PROPERTIES.items()})
+        rows += scalars(n, {"actuation": c.getActuation(state), "activation_rate": c.getStateVariableDerivativeValue(state, "activation")})
+    write_fixture(os.path.join(FIXTURES, f"{stem}_actuators.csv"), rows)
+
+
 if __name__ == "__main__":
     run([("upgrade2x", UPGRADE)], reader)
     run([("subject_walk_scaled", WALK)], motion_types)
+    run([("Falisse_et_al_2022", os.path.join(SHARED, "predsim", "Falisse_et_al_2022", "Falisse_et_al_2022.osim"))], actuators)

@@ -1,6 +1,7 @@
 //! Force elements other than muscles, each as OpenSim 4.6 computes it: point-to-point springs,
 //! prescribed forces (functions of time), coordinate limit forces, actuators driven by a control
-//! (coordinate, point and torque actuators) and smooth sphere/half-space contact.
+//! (coordinate, point and torque actuators; a coordinate actuator may carry the first-order
+//! activation of OpenSim's ActivationCoordinateActuator) and smooth sphere/half-space contact.
 //!
 //! Every element gives its effect as [`AppliedForces`]: body loads (forces at ground points and
 //! torques, in ground coordinates, for [`Multibody::inverse_dynamics`] and friends) plus
@@ -197,14 +198,34 @@ impl CoordinateLimitForce {
     }
 }
 
-/// OpenSim `CoordinateActuator`: generalised force `optimal_force * control`.
+/// OpenSim `CoordinateActuator`: generalised force `optimal_force * control`. An OpenSim
+/// `ActivationCoordinateActuator` is one with [`CoordinateActuator::activation`]: its force is
+/// `optimal_force * a` with `a` its activation state, so [`ForceElement::apply`]'s `control` is
+/// then that activation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoordinateActuator {
     pub name: String,
     pub coordinate: usize,
     pub optimal_force: f64,
-    /// Control bounds (OpenSim `min_control`, `max_control`; infinite when not set).
+    /// Control bounds (OpenSim `min_control`, `max_control`; infinite when not set). For an
+    /// actuator with activation they bound the activation too.
     pub control_range: [f64; 2],
+    pub activation: Option<ActuatorActivation>,
+}
+
+/// The first-order activation of an OpenSim `ActivationCoordinateActuator`:
+/// `da/dt = (u - a) / time_constant` for control `u` (no clamping: the actuator is bidirectional).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActuatorActivation {
+    pub time_constant: f64,
+    /// The activation in the default state.
+    pub default_activation: f64,
+}
+
+impl ActuatorActivation {
+    pub fn rate<T: Real>(&self, control: T, activation: T) -> T {
+        (control - activation) / T::cst(self.time_constant)
+    }
 }
 
 /// OpenSim `PointActuator`: force `optimal_force * control` along the unit `direction`.

@@ -255,3 +255,55 @@ fn strict_lists_every_unsupported_item_grouped() {
         assert!(e.message.contains(&format!("line {}", note.line)), "{note} missing from {e}");
     }
 }
+
+#[test]
+fn activation_coordinate_actuators_match_opensim() {
+    let Some(d) = common::shared_data() else { return };
+    let model = read_osim(d.join("predsim/Falisse_et_al_2022/Falisse_et_al_2022.osim"), &ReadOptions::default()).unwrap();
+    let refs = common::read_fixture(&common::fixtures().join("Falisse_et_al_2022_actuators.csv"));
+    let get = |q: &str, n: &str| refs[0].scalar[&(q.to_string(), n.to_string())];
+    let mb = &model.multibody;
+    let q: Vec<f64> = mb.coordinates.iter().map(|c| c.default_value).collect();
+    let zero = vec![0.0; mb.nq()];
+    let kin = mb.kinematics(&q, &zero, &zero);
+    let mut n = 0;
+    for f in model.forces.iter().filter(|f| f.opensim_type == "ActivationCoordinateActuator") {
+        let cadence_model::force::ForceElement::CoordinateActuator(a) = &f.element else { panic!("{}", f.element.name()) };
+        let act = a.activation.as_ref().expect("an activation");
+        assert_eq!(a.optimal_force, get("optimal_force", &a.name));
+        assert_eq!(act.time_constant, get("activation_time_constant", &a.name));
+        assert_eq!(act.default_activation, get("default_activation", &a.name));
+        assert_eq!(a.control_range, [get("min_control", &a.name), get("max_control", &a.name)]);
+        // The force at activation 0.37 and the activation rate at control 0.8.
+        let applied = f.element.apply(mb, &kin, &q, &zero, 0.0, 0.37);
+        assert_eq!(applied.generalized.len(), 1);
+        assert!((applied.generalized[0].1 - get("actuation", &a.name)).abs() < 1e-12, "{}", a.name);
+        assert!((act.rate(0.8, 0.37) - get("activation_rate", &a.name)).abs() < 1e-12, "{}", a.name);
+        n += 1;
+    }
+    assert_eq!(n, refs[0].scalar.len() / 7);
+    assert_eq!(n, 8);
+}
+
+/// The check: every shared `.osim` reads with nothing unsupported.
+#[test]
+fn every_shared_model_reads_with_nothing_unsupported() {
+    let Some(d) = common::shared_data() else { return };
+    let mut files = vec![];
+    let mut dirs = vec![d.clone()];
+    while let Some(dir) = dirs.pop() {
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "osim") {
+                files.push(p);
+            }
+        }
+    }
+    assert!(files.len() >= 8, "{files:?}");
+    for f in &files {
+        let m = read_osim(f, &ReadOptions { strict: true, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
+        assert!(m.multibody.bodies.len() > 1, "{}", f.display());
+    }
+}

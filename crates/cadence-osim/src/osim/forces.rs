@@ -20,7 +20,7 @@ use super::xml::{set_objects, Names, Xml, N};
 use super::Dialect;
 use crate::error::Error;
 use cadence_model::force::{
-    CoordinateActuator, CoordinateLimitForce, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
+    ActuatorActivation, CoordinateActuator, CoordinateLimitForce, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
     SmoothSphereHalfSpaceForce, TorqueActuator,
 };
 use cadence_model::activation::{ActivationDynamics, DEFAULT_ACTIVATION_TIME_CONSTANT, DEFAULT_DEACTIVATION_TIME_CONSTANT, DEFAULT_TANH_SMOOTHING};
@@ -373,11 +373,19 @@ pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType],
                     transition: finite_positive(x, node, "transition", Some(0.1))? * w,
                 })
             }
-            "CoordinateActuator" => ForceElement::CoordinateActuator(CoordinateActuator {
+            "CoordinateActuator" | "ActivationCoordinateActuator" => ForceElement::CoordinateActuator(CoordinateActuator {
                 name: name.clone(),
                 coordinate: named_coordinate(ctx, node, "coordinate")?,
                 optimal_force: x.scalar(node, "optimal_force", Some(1.0))?,
                 control_range: control_range(x, node, [f64::NEG_INFINITY, f64::INFINITY])?,
+                // OpenSim's defaults: 0.01 s and 0.5.
+                activation: match tag {
+                    "ActivationCoordinateActuator" => Some(ActuatorActivation {
+                        time_constant: finite_positive(x, node, "activation_time_constant", Some(0.01))?,
+                        default_activation: x.scalar(node, "default_activation", Some(0.5))?,
+                    }),
+                    _ => None,
+                },
             }),
             "PointActuator" => {
                 let body_name = Xml::text(node, "body").filter(|s| !s.is_empty()).ok_or_else(|| x.err(node, "missing <body>"))?;
