@@ -26,12 +26,21 @@ Falisse_et_al_2022_actuators.csv: sample 0, per ActivationCoordinateActuator of 
   default_activation, min_control, max_control; actuation (computeActuation) with activation
   0.37, and the activation's derivative with that activation and control 0.8.
 
+contact4.osim (written by OpenSim 4.6, see contact_model) and contact4_contact.csv: a ball (CustomJoint, three rotations and three
+  translations, each the identity of its coordinate, so speeds are coordinate rates) with a
+  ContactSphere off its origin, and a tilted ContactHalfSpace on ground, in a HuntCrossleyForce
+  (OpenSim writes its parameters as <HuntCrossleyForce::ContactParametersSet>) and, with the
+  same parameters, a SmoothSphereHalfSpaceForce. Per sample: q, qd, and both forces' record
+  values (force and torque about the body origin, in ground, on
+  the ball and on ground); samples 0-7 in contact with sliding, sample 8 out of contact.
+
 Run from the repository root:  python3 tools/reference/osim_reader_reference.py
 """
 
 import os
 import tempfile
 
+import numpy as np
 import opensim as osim
 
 import osim_reference
@@ -115,6 +124,82 @@ def motion_types(stem, path):
     write_fixture(os.path.join(FIXTURES, f"{stem}_motion.csv"), rows)
 
 
+CONTACT = os.path.join(FIXTURES, "contact4.osim")
+BALL_COORDS = ["ball_rx", "ball_ry", "ball_rz", "ball_tx", "ball_ty", "ball_tz"]
+
+
+def contact_model():
+    """contact4.osim: written here as 4.x XML (OpenSim's Python CustomJoint constructor crashes in
+    4.6), then read by OpenSim 4.6 and written back by it, so the file is OpenSim's own."""
+    axes = ["1 0 0", "0 1 0", "0 0 1"] * 2
+    slots = ["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"]
+    transform = "".join(
+        f'<TransformAxis name="{slot}"><coordinates>{c}</coordinates><axis>{a}</axis>'
+        f'<LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction></TransformAxis>'
+        for slot, c, a in zip(slots, BALL_COORDS, axes)
+    )
+    coords = "".join(f'<Coordinate name="{c}"><range>-2 2</range></Coordinate>' for c in BALL_COORDS)
+    text = f"""<?xml version="1.0" encoding="UTF-8" ?>
+<OpenSimDocument Version="40000"><Model name="contact4">
+<gravity>0 -9.80665 0</gravity>
+<Ground name="ground"/>
+<BodySet name="bodyset"><objects><Body name="ball"><mass>2</mass><mass_center>0 0 0</mass_center>
+<inertia>0.01 0.012 0.009 0 0 0</inertia></Body></objects></BodySet>
+<JointSet name="jointset"><objects><CustomJoint name="ball_free">
+<socket_parent_frame>ground_offset</socket_parent_frame><socket_child_frame>ball_offset</socket_child_frame>
+<coordinates>{coords}</coordinates>
+<frames><PhysicalOffsetFrame name="ground_offset"><socket_parent>/ground</socket_parent></PhysicalOffsetFrame>
+<PhysicalOffsetFrame name="ball_offset"><socket_parent>/bodyset/ball</socket_parent></PhysicalOffsetFrame></frames>
+<SpatialTransform>{transform}</SpatialTransform></CustomJoint></objects></JointSet>
+<ContactGeometrySet name="contactgeometryset"><objects>
+<ContactSphere name="ball_sphere"><socket_frame>/bodyset/ball</socket_frame><location>0.02 -0.01 0.015</location><radius>0.05</radius></ContactSphere>
+<ContactHalfSpace name="floor"><socket_frame>/ground</socket_frame><location>0.1 0.02 -0.05</location><orientation>0.05 -0.1 -1.5707963267948966</orientation></ContactHalfSpace>
+</objects></ContactGeometrySet>
+<ForceSet name="forceset"><objects><HuntCrossleyForce name="ball_contact">
+<HuntCrossleyForce::ContactParametersSet name="contact_parameters"><objects><HuntCrossleyForce::ContactParameters>
+<geometry>ball_sphere floor</geometry><stiffness>2000000</stiffness><dissipation>1.5</dissipation>
+<static_friction>0.9</static_friction><dynamic_friction>0.7</dynamic_friction><viscous_friction>0.3</viscous_friction>
+</HuntCrossleyForce::ContactParameters></objects></HuntCrossleyForce::ContactParametersSet>
+<transition_velocity>0.2</transition_velocity></HuntCrossleyForce>
+<SmoothSphereHalfSpaceForce name="ball_smooth"><socket_sphere>/contactgeometryset/ball_sphere</socket_sphere>
+<socket_half_space>/contactgeometryset/floor</socket_half_space><stiffness>2000000</stiffness><dissipation>1.5</dissipation>
+<static_friction>0.9</static_friction><dynamic_friction>0.7</dynamic_friction><viscous_friction>0.3</viscous_friction>
+<transition_velocity>0.2</transition_velocity><constant_contact_force>1e-5</constant_contact_force>
+<hertz_smoothing>300</hertz_smoothing><hunt_crossley_smoothing>50</hunt_crossley_smoothing></SmoothSphereHalfSpaceForce></objects></ForceSet>
+</Model></OpenSimDocument>
+"""
+    with tempfile.TemporaryDirectory() as d:
+        draft = os.path.join(d, "contact4.osim")
+        with open(draft, "w") as f:
+            f.write(text)
+        model = osim.Model(draft)
+        model.initSystem()
+        model.printToXML(CONTACT)
+
+
+def contact(stem, path):
+    contact_model()
+    model = osim.Model(path)
+    state = model.initSystem()
+    cs = model.getCoordinateSet()
+    forces = [model.getForceSet().get(n) for n in ("ball_contact", "ball_smooth")]
+    rng = np.random.default_rng(109)
+    rows = []
+    for k in range(9):
+        q = list(rng.uniform(-0.3, 0.3, 3)) + [rng.uniform(-0.2, 0.2), rng.uniform(0.0, 0.06) if k < 8 else 0.5, rng.uniform(-0.2, 0.2)]
+        qd = list(rng.uniform(-2, 2, 3)) + list(rng.uniform(-0.5, 0.5, 3))
+        for name, v, w in zip(BALL_COORDS, q, qd):
+            cs.get(name).setValue(state, float(v), False)
+            cs.get(name).setSpeedValue(state, float(w))
+            rows += [(k, "q", name, "", v), (k, "qd", name, "", w)]
+        model.realizeDynamics(state)
+        for f in forces:
+            labels, values = f.getRecordLabels(), f.getRecordValues(state)
+            for i in range(labels.getSize()):
+                rows.append((k, "record", labels.get(i), "", values.get(i)))
+    write_fixture(os.path.join(FIXTURES, f"{stem}_contact.csv"), rows)
+
+
 # Fixture quantity -> OpenSim getter.
 ACTUATOR_PROPERTIES = {
     "optimal_force": "getOptimalForce",
@@ -147,4 +232,5 @@ def actuators(stem, path):
 if __name__ == "__main__":
     run([("upgrade2x", UPGRADE)], reader)
     run([("subject_walk_scaled", WALK)], motion_types)
+    run([("contact4", CONTACT)], contact)
     run([("Falisse_et_al_2022", os.path.join(SHARED, "predsim", "Falisse_et_al_2022", "Falisse_et_al_2022.osim"))], actuators)

@@ -1,7 +1,8 @@
 //! Force elements other than muscles, each as OpenSim 4.6 computes it: point-to-point springs,
 //! prescribed forces (functions of time), coordinate limit forces, actuators driven by a control
 //! (coordinate, point and torque actuators; a coordinate actuator may carry the first-order
-//! activation of OpenSim's ActivationCoordinateActuator) and smooth sphere/half-space contact.
+//! activation of OpenSim's ActivationCoordinateActuator) and sphere/half-space contact (smooth,
+//! and OpenSim's HuntCrossleyForce).
 //!
 //! Every element gives its effect as [`AppliedForces`]: body loads (forces at ground points and
 //! torques, in ground coordinates, for [`Multibody::inverse_dynamics`] and friends) plus
@@ -255,11 +256,9 @@ pub struct TorqueActuator {
     pub control_range: [f64; 2],
 }
 
-/// OpenSim `SmoothSphereHalfSpaceForce` (Simbody's, Serrancoli et al. 2019): smoothed Hertz
-/// normal force with Hunt-Crossley dissipation and smoothed Stribeck friction.
+/// A sphere on one body against a half-space on another: the geometry of both contact models.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SmoothSphereHalfSpaceForce {
-    pub name: String,
+pub struct SphereOnHalfSpace {
     pub sphere_body: usize,
     /// Sphere centre in its body frame.
     pub sphere_location: [f64; 3],
@@ -267,12 +266,76 @@ pub struct SmoothSphereHalfSpaceForce {
     pub half_space_body: usize,
     /// Half-space frame in its body frame; the solid is its +x side, its surface the x = 0 plane.
     pub half_space_frame: Transform<f64>,
-    pub stiffness: f64,
-    pub dissipation: f64,
+}
+
+/// Where and how fast a sphere meets a half-space (ground frame).
+pub struct ContactKinematics<T> {
+    /// Into the half-space's solid.
+    pub normal: Vec3<T>,
+    /// How deep the sphere reaches into the solid (negative when apart).
+    pub depth: T,
+    /// Halfway between the sphere's deepest point and the plane.
+    pub point: Vec3<T>,
+    /// Velocity of the sphere's body relative to the half-space's at `point`, along `normal`
+    /// (the depth's rate) and tangential.
+    pub normal_speed: T,
+    pub tangential_velocity: Vec3<T>,
+}
+
+impl SphereOnHalfSpace {
+    pub fn kinematics<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> ContactKinematics<T> {
+        let centre = mb.point_position(kin, self.sphere_body, &Vec3::cst(self.sphere_location));
+        let hs = kin.pose[self.half_space_body].compose(&Transform::lift(&self.half_space_frame));
+        let normal = Vec3::new(hs.rot.0[0][0], hs.rot.0[1][0], hs.rot.0[2][0]);
+        let depth = (centre - hs.pos).dot(&normal) + self.radius;
+        let point = centre + normal.scale(T::cst(self.radius)) - normal.scale(depth * 0.5);
+        let station = |b: usize| kin.pose[b].inverse().apply(&point);
+        let v1 = mb.point_velocity(kin, self.sphere_body, &station(self.sphere_body));
+        let v2 = mb.point_velocity(kin, self.half_space_body, &station(self.half_space_body));
+        let v = v1 - v2;
+        let normal_speed = v.dot(&normal);
+        let tangential_velocity = v - normal.scale(normal_speed);
+        ContactKinematics { normal, depth, point, normal_speed, tangential_velocity }
+    }
+
+    /// Loads of a contact force on the half-space body at the contact point (the sphere body
+    /// gets the opposite).
+    fn loads<T: Real>(&self, force: Vec3<T>, point: Vec3<T>) -> AppliedForces<T> {
+        let mut out = AppliedForces::none();
+        out.push_load(self.sphere_body, point, -force, Vec3::zero());
+        out.push_load(self.half_space_body, point, force, Vec3::zero());
+        out
+    }
+}
+
+/// Stribeck-like friction of both contact models: per unit normal force,
+/// `min(v/v_t, 1) (mu_d + 2 (mu_s - mu_d) / (1 + (v/v_t)^2)) + mu_v v` at slip speed `v`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactFriction {
     pub static_friction: f64,
     pub dynamic_friction: f64,
     pub viscous_friction: f64,
     pub transition_velocity: f64,
+}
+
+impl ContactFriction {
+    pub fn coefficient<T: Real>(&self, slip_speed: T) -> T {
+        let vrel = slip_speed / self.transition_velocity;
+        let sat = if vrel.re() < 1.0 { vrel } else { T::one() };
+        let mu = self.dynamic_friction;
+        sat * ((vrel * vrel + 1.0).recip() * ((self.static_friction - mu) * 2.0) + mu) + slip_speed * self.viscous_friction
+    }
+}
+
+/// OpenSim `SmoothSphereHalfSpaceForce` (Simbody's, Serrancoli et al. 2019): smoothed Hertz
+/// normal force with Hunt-Crossley dissipation and smoothed Stribeck friction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmoothSphereHalfSpaceForce {
+    pub name: String,
+    pub geometry: SphereOnHalfSpace,
+    pub stiffness: f64,
+    pub dissipation: f64,
+    pub friction: ContactFriction,
     pub constant_contact_force: f64,
     pub hertz_smoothing: f64,
     pub hunt_crossley_smoothing: f64,
@@ -282,39 +345,63 @@ impl SmoothSphereHalfSpaceForce {
     /// Force on the half-space body at the contact point (ground frame; the sphere body gets
     /// the opposite), and the contact point.
     pub fn contact<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> (Vec3<T>, Vec3<T>) {
-        let centre = mb.point_position(kin, self.sphere_body, &Vec3::cst(self.sphere_location));
-        let hs = kin.pose[self.half_space_body].compose(&Transform::lift(&self.half_space_frame));
-        let normal = Vec3::new(hs.rot.0[0][0], hs.rot.0[1][0], hs.rot.0[2][0]);
-        let indentation = (centre - hs.pos).dot(&normal) + self.radius;
-        let contact = centre + normal.scale(T::cst(self.radius)) - normal.scale(indentation * 0.5);
-        let station = |b: usize| kin.pose[b].inverse().apply(&contact);
-        let v1 = mb.point_velocity(kin, self.sphere_body, &station(self.sphere_body));
-        let v2 = mb.point_velocity(kin, self.half_space_body, &station(self.half_space_body));
-        let v = v1 - v2;
-        let vn = v.dot(&normal);
-        let vt = v - normal.scale(vn);
+        let ContactKinematics { normal, depth: indentation, point, normal_speed: vn, tangential_velocity: vt } = self.geometry.kinematics(mb, kin);
         let cf = self.constant_contact_force;
         let k = 0.5 * self.stiffness.powf(2.0 / 3.0);
-        let fh_pos = ((indentation * indentation + cf).sqrt()).powf(1.5) * ((4.0 / 3.0) * k * (self.radius * k).sqrt());
+        let radius = self.geometry.radius;
+        let fh_pos = ((indentation * indentation + cf).sqrt()).powf(1.5) * ((4.0 / 3.0) * k * (radius * k).sqrt());
         let fh = fh_pos * ((indentation * self.hertz_smoothing).tanh() * 0.5 + 0.5);
         let c = self.dissipation;
         let fhc_pos = fh * (vn * (1.5 * c) + 1.0);
         let fhc = fhc_pos * (((vn + 2.0 / (3.0 * c)) * self.hunt_crossley_smoothing).tanh() * 0.5 + 0.5);
-        let mut force = normal.scale(fhc);
         let vslip = (vt.dot(&vt) + cf).sqrt();
-        let vrel = vslip / self.transition_velocity;
-        let sat = if vrel.re() < 1.0 { vrel } else { T::one() };
-        let mu = self.dynamic_friction;
-        let ff = fhc * (sat * ((vrel * vrel + 1.0).recip() * ((self.static_friction - mu) * 2.0) + mu) + vslip * self.viscous_friction);
-        force = force + vt.scale(ff / vslip);
-        (force, contact)
+        let ff = fhc * self.friction.coefficient(vslip);
+        (normal.scale(fhc) + vt.scale(ff / vslip), point)
     }
     pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
         let (f, p) = self.contact(mb, kin);
-        let mut out = AppliedForces::none();
-        out.push_load(self.sphere_body, p, -f, Vec3::zero());
-        out.push_load(self.half_space_body, p, f, Vec3::zero());
-        out
+        self.geometry.loads(f, p)
+    }
+}
+
+/// OpenSim `HuntCrossleyForce` on one sphere and one half-space (Simbody's HuntCrossleyForce,
+/// Hunt & Crossley 1975 with Hertz contact): normal force `fH (1 + 3/2 c v_n)` with
+/// `fH = 4/3 k d sqrt(R k d)` for depth `d > 0`, sphere radius `R`, and `k` half of
+/// `stiffness^(2/3)` (both surfaces carry the same parameters), plus [`ContactFriction`]
+/// against the slip. No force when `d <= 0` or the normal force would pull. Not smooth: for
+/// simulations and comparisons; optimisation wants [`SmoothSphereHalfSpaceForce`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct HuntCrossleyForce {
+    pub name: String,
+    pub geometry: SphereOnHalfSpace,
+    pub stiffness: f64,
+    pub dissipation: f64,
+    pub friction: ContactFriction,
+}
+
+impl HuntCrossleyForce {
+    /// Force on the half-space body at the contact point (ground frame; the sphere body gets
+    /// the opposite), and the contact point; `None` out of contact.
+    pub fn contact<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> Option<(Vec3<T>, Vec3<T>)> {
+        let ContactKinematics { normal, depth, point, normal_speed: vn, tangential_velocity: vt } = self.geometry.kinematics(mb, kin);
+        if depth.re() <= 0.0 {
+            return None;
+        }
+        let k = 0.5 * self.stiffness.powf(2.0 / 3.0);
+        let fh = depth * (4.0 / 3.0 * k) * (depth * (self.geometry.radius * k)).sqrt();
+        let f = fh * (vn * (1.5 * self.dissipation) + 1.0);
+        if f.re() <= 0.0 {
+            return None;
+        }
+        let vslip = vt.dot(&vt).sqrt();
+        let friction = if vslip.re() != 0.0 { vt.scale(f * self.friction.coefficient(vslip) / vslip) } else { Vec3::zero() };
+        Some((normal.scale(f) + friction, point))
+    }
+    pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
+        match self.contact(mb, kin) {
+            Some((f, p)) => self.geometry.loads(f, p),
+            None => AppliedForces::none(),
+        }
     }
 }
 
@@ -328,6 +415,7 @@ pub enum ForceElement {
     PointActuator(PointActuator),
     TorqueActuator(TorqueActuator),
     SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce),
+    HuntCrossleyForce(HuntCrossleyForce),
 }
 
 impl ForceElement {
@@ -340,6 +428,7 @@ impl ForceElement {
             ForceElement::PointActuator(f) => &f.name,
             ForceElement::TorqueActuator(f) => &f.name,
             ForceElement::SmoothSphereHalfSpaceForce(f) => &f.name,
+            ForceElement::HuntCrossleyForce(f) => &f.name,
         }
     }
 
@@ -384,6 +473,7 @@ impl ForceElement {
                 out
             }
             ForceElement::SmoothSphereHalfSpaceForce(f) => f.apply(mb, kin),
+            ForceElement::HuntCrossleyForce(f) => f.apply(mb, kin),
         }
     }
 
@@ -398,7 +488,7 @@ impl ForceElement {
             ForceElement::CoordinateActuator(a) => (vec![], vec![a.coordinate]),
             ForceElement::PointActuator(a) => (vec![a.body], vec![]),
             ForceElement::TorqueActuator(a) => (vec![a.body_a, a.body_b], vec![]),
-            ForceElement::SmoothSphereHalfSpaceForce(f) => (vec![f.sphere_body, f.half_space_body], vec![]),
+            ForceElement::SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce { geometry: g, .. }) | ForceElement::HuntCrossleyForce(HuntCrossleyForce { geometry: g, .. }) => (vec![g.sphere_body, g.half_space_body], vec![]),
         };
         if let Some(b) = bodies.iter().find(|&&b| b >= nb) {
             return Err(format!("force '{}': body index {b} does not exist ({nb} bodies)", self.name()));

@@ -90,9 +90,10 @@ fn opensim_2x_file_reads_as_opensim_upgrades_it() {
     println!("upgrade2x: path lengths within {:.1e} m, limit force within {:.1e} (relative) of OpenSim 4.6", worst[0], worst[1]);
     assert!(worst[0] < 1e-12, "path length error {}", worst[0]);
     assert!(worst[1] < 1e-10, "limit force error {}", worst[1]);
-    // The HuntCrossleyForce (with its '::' parameter set) is read as a name and reported.
-    let hc = model.report.unsupported.iter().find(|n| n.element == "HuntCrossleyForce").expect("reported");
+    // The HuntCrossleyForce (its '::' parameter set, 2.x body_name geometry) is read.
+    let hc = model.forces.iter().find(|f| f.opensim_type == "HuntCrossleyForce").expect("read");
     assert_eq!(hc.line, line_of(&fixture("upgrade2x.osim"), "<HuntCrossleyForce name"));
+    assert!(model.report.unsupported.is_empty(), "{}", model.report);
 }
 
 #[test]
@@ -242,6 +243,12 @@ fn strict_lists_every_unsupported_item_grouped() {
         "<BushingForce name=\"b1\"/>\n\t\t\t\t<BushingForce name=\"b2\"/>\n\t\t\t\t<HuntCrossleyForce name=\"heel_contact\">",
         1,
     );
+    // A contact between two spheres is not represented: one more unsupported type.
+    let text = text.replacen("<geometry>heel floor</geometry>", "<geometry>heel heel2</geometry>", 1).replacen(
+        "<ContactSphere name=\"heel\">",
+        "<ContactSphere name=\"heel2\">\n\t\t\t\t\t<body_name>shank</body_name>\n\t\t\t\t\t<radius>0.03</radius>\n\t\t\t\t</ContactSphere>\n\t\t\t\t<ContactSphere name=\"heel\">",
+        1,
+    );
     let lenient = parse(&text, false).unwrap();
     let e = parse(&text, true).unwrap_err();
     assert_eq!(e.line, Some(lenient.report.unsupported[0].line));
@@ -305,5 +312,48 @@ fn every_shared_model_reads_with_nothing_unsupported() {
     for f in &files {
         let m = read_osim(f, &ReadOptions { strict: true, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
         assert!(m.multibody.bodies.len() > 1, "{}", f.display());
+    }
+}
+
+/// HuntCrossleyForce and SmoothSphereHalfSpaceForce (sphere on a tilted half-space, sliding)
+/// against OpenSim 4.6's record values: the force and the torque about the body origin on the
+/// ball, in ground.
+#[test]
+fn contact_forces_match_opensim() {
+    let model = read_osim(common::fixtures().join("contact4.osim"), &ReadOptions { strict: true, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
+    let mb = &model.multibody;
+    let ball = mb.bodies.iter().position(|b| b.name == "ball").unwrap();
+    let refs = common::read_fixture(&common::fixtures().join("contact4_contact.csv"));
+    for (kind, record) in [("HuntCrossleyForce", "ball_contact.ball"), ("SmoothSphereHalfSpaceForce", "ball_smooth.Sphere")] {
+        let f = &model.forces.iter().find(|f| f.opensim_type == kind).expect("read").element;
+        let (mut worst, mut in_contact) = (0.0f64, 0);
+        for (k, s) in refs.iter().enumerate() {
+            let by_name = |q: &str| model.coordinate_names.iter().map(|n| s.scalar[&(q.to_string(), n.clone())]).collect::<Vec<f64>>();
+            let (q, qd) = (by_name("q"), by_name("qd"));
+            let kin = mb.kinematics(&q, &qd, &vec![0.0; mb.nq()]);
+            let applied = f.apply(mb, &kin, &q, &qd, 0.0, 0.0);
+            let (mut force, mut torque) = ([0.0; 3], [0.0; 3]);
+            let origin = kin.pose[ball].pos;
+            for l in applied.loads.iter().filter(|l| l.body == ball) {
+                let t = (l.point - origin).cross(&l.force) + l.torque;
+                for i in 0..3 {
+                    force[i] += l.force.0[i];
+                    torque[i] += t.0[i];
+                }
+            }
+            let rec = |what: &str, i: usize| s.scalar[&("record".to_string(), format!("{record}.{what}.{}", ["X", "Y", "Z"][i]))];
+            let scale = 1.0 + rec("force", 1).abs();
+            for i in 0..3 {
+                worst = worst.max((force[i] - rec("force", i)).abs() / scale).max((torque[i] - rec("torque", i)).abs() / scale);
+            }
+            if rec("force", 1).abs() > 1.0 {
+                in_contact += 1;
+            } else if kind == "HuntCrossleyForce" {
+                assert!(applied.loads.is_empty(), "sample {k}: no contact in OpenSim");
+            }
+        }
+        println!("{kind}: {in_contact} of {} samples in contact, force and torque within {worst:.1e} (relative to the normal force)", refs.len());
+        assert!(in_contact >= 7, "{kind}");
+        assert!(worst < 1e-12, "{kind}: {worst}");
     }
 }

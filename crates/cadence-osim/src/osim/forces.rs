@@ -20,7 +20,7 @@ use super::xml::{set_objects, Names, Xml, N};
 use super::Dialect;
 use crate::error::Error;
 use cadence_model::force::{
-    ActuatorActivation, CoordinateActuator, CoordinateLimitForce, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
+    ActuatorActivation, ContactFriction, CoordinateActuator, CoordinateLimitForce, HuntCrossleyForce, SphereOnHalfSpace, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
     SmoothSphereHalfSpaceForce, TorqueActuator,
 };
 use cadence_model::activation::{ActivationDynamics, DEFAULT_ACTIVATION_TIME_CONSTANT, DEFAULT_DEACTIVATION_TIME_CONSTANT, DEFAULT_TANH_SMOOTHING};
@@ -420,6 +420,13 @@ pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType],
                 })
             }
             "SmoothSphereHalfSpaceForce" => ForceElement::SmoothSphereHalfSpaceForce(smooth_contact(ctx, node, &name, report)?),
+            "HuntCrossleyForce" => match hunt_crossley(ctx, node, &name, report)? {
+                Ok(f) => ForceElement::HuntCrossleyForce(f),
+                Err(why) => {
+                    report.unsupported.push(Note { element: tag.into(), name: name.clone(), line: x.line(node), note: format!("{why}: it is left out of the model") });
+                    continue;
+                }
+            },
             _ => {
                 report.unsupported.push(Note {
                     element: tag.into(),
@@ -657,24 +664,38 @@ fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &st
 }
 
 /// A `SmoothSphereHalfSpaceForce` and the `ContactSphere` / `ContactHalfSpace` its sockets name.
+/// The contact geometry element (ContactSphere, ContactHalfSpace, ...) named `name`.
+fn contact_geometry<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, name: &str) -> Option<N<'b, 'i>> {
+    ctx.model.descendants().find(|d| d.is_element() && d.tag_name().name().starts_with("Contact") && d.attribute("name") == Some(name) && d.parent_element().is_some_and(|p| p.tag_name().name() == "objects" || p.tag_name().name() == "components"))
+}
+
+fn sphere_and_half_space<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, sphere: N<'b, 'i>, half: N<'b, 'i>, report: &mut Report) -> Result<SphereOnHalfSpace, Error> {
+    let x = ctx.x;
+    let (sb, so) = ctx.frame(sphere, "body_name", "socket_frame", report)?;
+    let (hb, ho) = ctx.frame(half, "body_name", "socket_frame", report)?;
+    let sloc = x.fixed(sphere, "location", Some([0.0; 3]))?;
+    let hs = Transform::from_xyz(x.fixed(half, "location", Some([0.0; 3]))?, x.fixed(half, "orientation", Some([0.0; 3]))?);
+    Ok(SphereOnHalfSpace {
+        sphere_body: sb,
+        sphere_location: so.apply(&Vec3(sloc)).0,
+        radius: finite_positive(x, sphere, "radius", None)?,
+        half_space_body: hb,
+        half_space_frame: ho.compose(&hs),
+    })
+}
+
 fn smooth_contact<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &str, report: &mut Report) -> Result<SmoothSphereHalfSpaceForce, Error> {
     let x = ctx.x;
     let geometry = |socket: &str, expected: &str| -> Result<N<'b, 'i>, Error> {
         let s = x.required(node, socket)?;
         let path = s.text().unwrap_or("").trim();
         let gname = path.rsplit('/').next().unwrap_or(path);
-        let found = ctx
-            .model
-            .descendants()
-            .find(|d| d.is_element() && d.tag_name().name() == expected && d.attribute("name") == Some(gname));
+        let found = contact_geometry(ctx, gname).filter(|g| g.tag_name().name() == expected);
         found.ok_or_else(|| x.err_in(node, s, format!("no {expected} named '{gname}' in the model")))
     };
     let sphere = geometry("socket_sphere", "ContactSphere")?;
     let half = geometry("socket_half_space", "ContactHalfSpace")?;
-    let (sb, so) = ctx.frame(sphere, "body_name", "socket_frame", report)?;
-    let (hb, ho) = ctx.frame(half, "body_name", "socket_frame", report)?;
-    let sloc = x.fixed(sphere, "location", Some([0.0; 3]))?;
-    let hs = Transform::from_xyz(x.fixed(half, "location", Some([0.0; 3]))?, x.fixed(half, "orientation", Some([0.0; 3]))?);
+    let geometry = sphere_and_half_space(ctx, sphere, half, report)?;
     let dissipation = x.scalar(node, "dissipation", Some(0.0))?;
     if dissipation <= 0.0 {
         let note = "dissipation <= 0: the Hunt-Crossley smoothing divides by it (OpenSim gives non-finite forces)";
@@ -682,20 +703,65 @@ fn smooth_contact<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: 
     }
     Ok(SmoothSphereHalfSpaceForce {
         name: name.to_string(),
-        sphere_body: sb,
-        sphere_location: so.apply(&Vec3(sloc)).0,
-        radius: finite_positive(x, sphere, "radius", None)?,
-        half_space_body: hb,
-        half_space_frame: ho.compose(&hs),
+        geometry,
         stiffness: x.scalar(node, "stiffness", Some(1.0))?,
         dissipation,
-        static_friction: x.scalar(node, "static_friction", Some(0.0))?,
-        dynamic_friction: x.scalar(node, "dynamic_friction", Some(0.0))?,
-        viscous_friction: x.scalar(node, "viscous_friction", Some(0.0))?,
-        transition_velocity: finite_positive(x, node, "transition_velocity", Some(0.01))?,
+        friction: friction(x, node, |tag| x.scalar(node, tag, Some(0.0)))?,
         constant_contact_force: finite_positive(x, node, "constant_contact_force", Some(1e-5))?,
         hertz_smoothing: x.scalar(node, "hertz_smoothing", Some(300.0))?,
         hunt_crossley_smoothing: x.scalar(node, "hunt_crossley_smoothing", Some(50.0))?,
+    })
+}
+
+/// A HuntCrossleyForce whose contact parameters name one ContactSphere and one
+/// ContactHalfSpace: `Ok(None)` (with the reason) for any other combination, which OpenSim
+/// reads but this reader does not represent.
+fn hunt_crossley<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &str, report: &mut Report) -> Result<Result<HuntCrossleyForce, String>, Error> {
+    let x = ctx.x;
+    let set = Xml::elements(node).find(|c| Xml::tag(*c) == "HuntCrossleyForce::ContactParametersSet");
+    let params: Vec<N> = set.into_iter().flat_map(set_objects).collect();
+    let [p] = params.as_slice() else {
+        return Ok(Err(format!("{} contact parameter sets; only one (one sphere on one half-space) is supported", params.len())));
+    };
+    let p = *p;
+    let names: Vec<&str> = Xml::text(p, "geometry").unwrap_or("").split_whitespace().collect();
+    let mut found = vec![];
+    for g in &names {
+        let gname = g.rsplit('/').next().unwrap_or(g);
+        let c = Xml::child(p, "geometry").expect("it has names");
+        found.push(contact_geometry(ctx, gname).ok_or_else(|| x.err_in(p, c, format!("no contact geometry named '{gname}' in the model")))?);
+    }
+    let tags: Vec<&str> = found.iter().map(|g| g.tag_name().name()).collect();
+    let (sphere, half) = match tags.as_slice() {
+        ["ContactSphere", "ContactHalfSpace"] => (found[0], found[1]),
+        ["ContactHalfSpace", "ContactSphere"] => (found[1], found[0]),
+        _ => return Ok(Err(format!("contact between {tags:?}; only one ContactSphere on one ContactHalfSpace is supported"))),
+    };
+    let geometry = sphere_and_half_space(ctx, sphere, half, report)?;
+    let non_negative = |tag: &str| -> Result<f64, Error> {
+        let v = x.scalar(p, tag, Some(0.0))?;
+        match Xml::child(p, tag) {
+            Some(c) if v < 0.0 => Err(x.err_in(p, c, format!("must be >= 0, found {v}"))),
+            _ => Ok(v),
+        }
+    };
+    Ok(Ok(HuntCrossleyForce {
+        name: name.to_string(),
+        geometry,
+        stiffness: non_negative("stiffness")?,
+        dissipation: non_negative("dissipation")?,
+        friction: friction(x, node, non_negative)?,
+    }))
+}
+
+/// The friction coefficients (each read by `coefficient`) and the force's transition
+/// velocity (OpenSim's default 0.01 m/s).
+fn friction(x: &Xml, force: N, coefficient: impl Fn(&str) -> Result<f64, Error>) -> Result<ContactFriction, Error> {
+    Ok(ContactFriction {
+        static_friction: coefficient("static_friction")?,
+        dynamic_friction: coefficient("dynamic_friction")?,
+        viscous_friction: coefficient("viscous_friction")?,
+        transition_velocity: finite_positive(x, force, "transition_velocity", Some(0.01))?,
     })
 }
 

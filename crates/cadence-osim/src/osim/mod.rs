@@ -4,7 +4,8 @@
 //! One module per part of the file, so that parts can be added one at a time:
 //! [`bodies`], [`joints`] (with [`frames`] for 4.x socket paths and [`functions`] for transform
 //! axis functions), [`paths`] (muscle paths and wrap objects), [`forces`] (muscles, springs,
-//! prescribed forces, limit forces, actuators, contact; metabolics probes) and [`constraints`].
+//! prescribed forces, limit forces, actuators, smooth and Hunt-Crossley contact; metabolics
+//! probes) and [`constraints`].
 //! What is not read is listed in the [`Report`], so nothing is dropped silently.
 
 pub mod bodies;
