@@ -26,12 +26,14 @@ Falisse_et_al_2022_actuators.csv: sample 0, per ActivationCoordinateActuator of 
   default_activation, min_control, max_control; actuation (computeActuation) with activation
   0.37, and the activation's derivative with that activation and control 0.8.
 
-contact4.osim (written by OpenSim 4.6, see contact_model) and contact4_contact.csv: a ball (CustomJoint, three rotations and three
+forces4.osim (written by OpenSim 4.6, see forces4_model) and forces4_forces.csv: a ball (CustomJoint, three rotations and three
   translations, each the identity of its coordinate, so speeds are coordinate rates) with a
   ContactSphere off its origin, and a tilted ContactHalfSpace on ground, in a HuntCrossleyForce
   (OpenSim writes its parameters as <HuntCrossleyForce::ContactParametersSet>) and, with the
-  same parameters, a SmoothSphereHalfSpaceForce. Per sample: q, qd, and both forces' record
-  values (force and torque about the body origin, in ground, on
+  same parameters, a SmoothSphereHalfSpaceForce; a PathSpring over a ground point to the ball
+  and a PathActuator. Per sample: q, qd, both contact forces' record values, the spring's
+  length, lengthening speed and tension, and both paths' moment arms (computeMomentArm) about
+  every coordinate (force and torque about the body origin, in ground, on
   the ball and on ground); samples 0-7 in contact with sliding, sample 8 out of contact.
 
 Run from the repository root:  python3 tools/reference/osim_reader_reference.py
@@ -124,12 +126,12 @@ def motion_types(stem, path):
     write_fixture(os.path.join(FIXTURES, f"{stem}_motion.csv"), rows)
 
 
-CONTACT = os.path.join(FIXTURES, "contact4.osim")
+FORCES4 = os.path.join(FIXTURES, "forces4.osim")
 BALL_COORDS = ["ball_rx", "ball_ry", "ball_rz", "ball_tx", "ball_ty", "ball_tz"]
 
 
-def contact_model():
-    """contact4.osim: written here as 4.x XML (OpenSim's Python CustomJoint constructor crashes in
+def forces4_model():
+    """forces4.osim: written here as 4.x XML (OpenSim's Python CustomJoint constructor crashes in
     4.6), then read by OpenSim 4.6 and written back by it, so the file is OpenSim's own."""
     axes = ["1 0 0", "0 1 0", "0 0 1"] * 2
     slots = ["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"]
@@ -140,7 +142,7 @@ def contact_model():
     )
     coords = "".join(f'<Coordinate name="{c}"><range>-2 2</range></Coordinate>' for c in BALL_COORDS)
     text = f"""<?xml version="1.0" encoding="UTF-8" ?>
-<OpenSimDocument Version="40000"><Model name="contact4">
+<OpenSimDocument Version="40000"><Model name="forces4">
 <gravity>0 -9.80665 0</gravity>
 <Ground name="ground"/>
 <BodySet name="bodyset"><objects><Body name="ball"><mass>2</mass><mass_center>0 0 0</mass_center>
@@ -165,24 +167,35 @@ def contact_model():
 <socket_half_space>/contactgeometryset/floor</socket_half_space><stiffness>2000000</stiffness><dissipation>1.5</dissipation>
 <static_friction>0.9</static_friction><dynamic_friction>0.7</dynamic_friction><viscous_friction>0.3</viscous_friction>
 <transition_velocity>0.2</transition_velocity><constant_contact_force>1e-5</constant_contact_force>
-<hertz_smoothing>300</hertz_smoothing><hunt_crossley_smoothing>50</hunt_crossley_smoothing></SmoothSphereHalfSpaceForce></objects></ForceSet>
+<hertz_smoothing>300</hertz_smoothing><hunt_crossley_smoothing>50</hunt_crossley_smoothing></SmoothSphereHalfSpaceForce>
+<PathSpring name="ball_spring"><GeometryPath name="path"><PathPointSet><objects>
+<PathPoint name="s1"><socket_parent_frame>/ground</socket_parent_frame><location>0.3 0.5 0.1</location></PathPoint>
+<PathPoint name="s2"><socket_parent_frame>/ground</socket_parent_frame><location>0.1 0.6 0.0</location></PathPoint>
+<PathPoint name="s3"><socket_parent_frame>/bodyset/ball</socket_parent_frame><location>0.01 0.02 0.03</location></PathPoint>
+</objects></PathPointSet></GeometryPath><resting_length>0.4</resting_length><stiffness>800</stiffness><dissipation>0.2</dissipation></PathSpring>
+<PathActuator name="ball_pull"><GeometryPath name="path"><PathPointSet><objects>
+<PathPoint name="a1"><socket_parent_frame>/ground</socket_parent_frame><location>-0.2 0.4 -0.1</location></PathPoint>
+<PathPoint name="a2"><socket_parent_frame>/bodyset/ball</socket_parent_frame><location>-0.02 0.01 0</location></PathPoint>
+</objects></PathPointSet></GeometryPath><optimal_force>50</optimal_force></PathActuator></objects></ForceSet>
 </Model></OpenSimDocument>
 """
     with tempfile.TemporaryDirectory() as d:
-        draft = os.path.join(d, "contact4.osim")
+        draft = os.path.join(d, "forces4.osim")
         with open(draft, "w") as f:
             f.write(text)
         model = osim.Model(draft)
         model.initSystem()
-        model.printToXML(CONTACT)
+        model.printToXML(FORCES4)
 
 
-def contact(stem, path):
-    contact_model()
+def forces4(stem, path):
+    forces4_model()
     model = osim.Model(path)
     state = model.initSystem()
     cs = model.getCoordinateSet()
     forces = [model.getForceSet().get(n) for n in ("ball_contact", "ball_smooth")]
+    spring = osim.PathSpring.safeDownCast(model.getForceSet().get("ball_spring"))
+    pull = osim.PathActuator.safeDownCast(model.getForceSet().get("ball_pull"))
     rng = np.random.default_rng(109)
     rows = []
     for k in range(9):
@@ -197,7 +210,12 @@ def contact(stem, path):
             labels, values = f.getRecordLabels(), f.getRecordValues(state)
             for i in range(labels.getSize()):
                 rows.append((k, "record", labels.get(i), "", values.get(i)))
-    write_fixture(os.path.join(FIXTURES, f"{stem}_contact.csv"), rows)
+        rows += [(k, "spring_length", "ball_spring", "", spring.getLength(state)), (k, "spring_speed", "ball_spring", "", spring.getLengtheningSpeed(state))]
+        rows.append((k, "spring_tension", "ball_spring", "", spring.getTension(state)))
+        for name in BALL_COORDS:
+            rows.append((k, "spring_moment_arm", name, "", spring.computeMomentArm(state, cs.get(name))))
+            rows.append((k, "pull_moment_arm", name, "", pull.computeMomentArm(state, cs.get(name))))
+    write_fixture(os.path.join(FIXTURES, f"{stem}_forces.csv"), rows)
 
 
 # Fixture quantity -> OpenSim getter.
@@ -232,5 +250,5 @@ def actuators(stem, path):
 if __name__ == "__main__":
     run([("upgrade2x", UPGRADE)], reader)
     run([("subject_walk_scaled", WALK)], motion_types)
-    run([("contact4", CONTACT)], contact)
+    run([("forces4", FORCES4)], forces4)
     run([("Falisse_et_al_2022", os.path.join(SHARED, "predsim", "Falisse_et_al_2022", "Falisse_et_al_2022.osim"))], actuators)

@@ -218,8 +218,9 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
                 v
             }
             ForceElement::CoordinateLimitForce(l) => vec![l.coordinate],
+            ForceElement::PathSpring(s) => s.path.coordinates_spanned(mb),
             ForceElement::PrescribedForce(f) => mb.coordinates_moving(f.body),
-            ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) => {
+            ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) | ForceElement::PathActuator(_) => {
                 return Err(format!(
                     "force '{}' is an actuator; the implicit formulation takes actuators through its options (ImplicitOptions::actuators), not from the model's forces yet",
                     f.name()

@@ -1,8 +1,8 @@
 //! Force elements other than muscles, each as OpenSim 4.6 computes it: point-to-point springs,
 //! prescribed forces (functions of time), coordinate limit forces, actuators driven by a control
 //! (coordinate, point and torque actuators; a coordinate actuator may carry the first-order
-//! activation of OpenSim's ActivationCoordinateActuator) and sphere/half-space contact (smooth,
-//! and OpenSim's HuntCrossleyForce).
+//! activation of OpenSim's ActivationCoordinateActuator; path actuators), path springs and
+//! sphere/half-space contact (smooth, and OpenSim's HuntCrossleyForce).
 //!
 //! Every element gives its effect as [`AppliedForces`]: body loads (forces at ground points and
 //! torques, in ground coordinates, for [`Multibody::inverse_dynamics`] and friends) plus
@@ -11,6 +11,7 @@
 
 use crate::function::Function1;
 use crate::multibody::{BodyLoad, Kinematics, Multibody, GROUND};
+use crate::path::GeometryPath;
 use crate::scalar::Real;
 use crate::spatial::{Transform, Vec3};
 
@@ -405,6 +406,41 @@ impl HuntCrossleyForce {
     }
 }
 
+/// OpenSim `PathSpring`: tension `stiffness * max(L - resting_length, 0) * (1 + dissipation *
+/// dL/dt)` along its path (shortening it), as generalised forces `-T dL/dq`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathSpring {
+    pub name: String,
+    pub path: GeometryPath,
+    pub resting_length: f64,
+    pub stiffness: f64,
+    pub dissipation: f64,
+}
+
+impl PathSpring {
+    pub fn tension<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, q: &[T], qd: &[T]) -> T {
+        let at = self.path.at(mb, kin, q);
+        let stretch = at.length() - self.resting_length;
+        let stretch = if stretch.re() > 0.0 { stretch } else { T::zero() };
+        stretch * self.stiffness * (at.lengthening_speed(qd) * self.dissipation + 1.0)
+    }
+}
+
+/// OpenSim `PathActuator`: tension `optimal_force * control` along its path.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathActuator {
+    pub name: String,
+    pub path: GeometryPath,
+    pub optimal_force: f64,
+    pub control_range: [f64; 2],
+}
+
+/// Generalised forces `-tension dL/dq` of a path.
+fn path_tension<T: Real>(path: &GeometryPath, mb: &Multibody, kin: &Kinematics<T>, q: &[T], tension: T) -> AppliedForces<T> {
+    let gradient = path.length_gradient(mb, kin, q);
+    AppliedForces { loads: vec![], generalized: path.coordinates_spanned(mb).into_iter().map(|c| (c, -(tension * gradient[c]))).collect() }
+}
+
 /// A force element of a model.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ForceElement {
@@ -416,6 +452,8 @@ pub enum ForceElement {
     TorqueActuator(TorqueActuator),
     SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce),
     HuntCrossleyForce(HuntCrossleyForce),
+    PathSpring(PathSpring),
+    PathActuator(PathActuator),
 }
 
 impl ForceElement {
@@ -429,12 +467,14 @@ impl ForceElement {
             ForceElement::TorqueActuator(f) => &f.name,
             ForceElement::SmoothSphereHalfSpaceForce(f) => &f.name,
             ForceElement::HuntCrossleyForce(f) => &f.name,
+            ForceElement::PathSpring(f) => &f.name,
+            ForceElement::PathActuator(f) => &f.name,
         }
     }
 
     /// True for elements driven by a control (OpenSim actuators other than muscles).
     pub fn is_actuator(&self) -> bool {
-        matches!(self, ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_))
+        matches!(self, ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) | ForceElement::PathActuator(_))
     }
 
     /// The element's effect at time `t` with `control` (ignored by passive elements). `kin`
@@ -474,6 +514,8 @@ impl ForceElement {
             }
             ForceElement::SmoothSphereHalfSpaceForce(f) => f.apply(mb, kin),
             ForceElement::HuntCrossleyForce(f) => f.apply(mb, kin),
+            ForceElement::PathSpring(f) => path_tension(&f.path, mb, kin, q, f.tension(mb, kin, q, qd)),
+            ForceElement::PathActuator(a) => path_tension(&a.path, mb, kin, q, control * a.optimal_force),
         }
     }
 
@@ -489,6 +531,7 @@ impl ForceElement {
             ForceElement::PointActuator(a) => (vec![a.body], vec![]),
             ForceElement::TorqueActuator(a) => (vec![a.body_a, a.body_b], vec![]),
             ForceElement::SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce { geometry: g, .. }) | ForceElement::HuntCrossleyForce(HuntCrossleyForce { geometry: g, .. }) => (vec![g.sphere_body, g.half_space_body], vec![]),
+            ForceElement::PathSpring(PathSpring { path, .. }) | ForceElement::PathActuator(PathActuator { path, .. }) => (path.points.iter().map(|p| p.body).collect(), vec![]),
         };
         if let Some(b) = bodies.iter().find(|&&b| b >= nb) {
             return Err(format!("force '{}': body index {b} does not exist ({nb} bodies)", self.name()));

@@ -320,10 +320,10 @@ fn every_shared_model_reads_with_nothing_unsupported() {
 /// ball, in ground.
 #[test]
 fn contact_forces_match_opensim() {
-    let model = read_osim(common::fixtures().join("contact4.osim"), &ReadOptions { strict: true, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
+    let model = read_osim(common::fixtures().join("forces4.osim"), &ReadOptions { strict: true, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
     let mb = &model.multibody;
     let ball = mb.bodies.iter().position(|b| b.name == "ball").unwrap();
-    let refs = common::read_fixture(&common::fixtures().join("contact4_contact.csv"));
+    let refs = common::read_fixture(&common::fixtures().join("forces4_forces.csv"));
     for (kind, record) in [("HuntCrossleyForce", "ball_contact.ball"), ("SmoothSphereHalfSpaceForce", "ball_smooth.Sphere")] {
         let f = &model.forces.iter().find(|f| f.opensim_type == kind).expect("read").element;
         let (mut worst, mut in_contact) = (0.0f64, 0);
@@ -356,4 +356,40 @@ fn contact_forces_match_opensim() {
         assert!(in_contact >= 7, "{kind}");
         assert!(worst < 1e-12, "{kind}: {worst}");
     }
+}
+
+/// PathSpring and PathActuator against OpenSim 4.6: the spring's length, lengthening speed and
+/// tension, and both generalised forces (tension times OpenSim's moment arms; no wrapping, so
+/// those are -dL/dq).
+#[test]
+fn path_springs_and_actuators_match_opensim() {
+    let model = read_osim(common::fixtures().join("forces4.osim"), &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let mb = &model.multibody;
+    let refs = common::read_fixture(&common::fixtures().join("forces4_forces.csv"));
+    let force = |kind: &str| &model.forces.iter().find(|f| f.opensim_type == kind).unwrap_or_else(|| panic!("{kind}")).element;
+    let (spring, pull) = (force("PathSpring"), force("PathActuator"));
+    let cadence_model::force::ForceElement::PathSpring(sp) = spring else { panic!() };
+    let mut worst = 0.0f64;
+    for s in &refs {
+        let get = |q: &str, n: &str| s.scalar[&(q.to_string(), n.to_string())];
+        let by_name = |q: &str| model.coordinate_names.iter().map(|n| get(q, n)).collect::<Vec<f64>>();
+        let (q, qd) = (by_name("q"), by_name("qd"));
+        let kin = mb.kinematics(&q, &qd, &vec![0.0; mb.nq()]);
+        let tension = sp.tension(mb, &kin, &q, &qd);
+        worst = worst.max((sp.path.length(mb, &kin, &q) - get("spring_length", "ball_spring")).abs());
+        worst = worst.max((sp.path.lengthening_speed(mb, &kin, &q, &qd) - get("spring_speed", "ball_spring")).abs());
+        worst = worst.max((tension - get("spring_tension", "ball_spring")).abs() / tension.abs());
+        let control = 0.6;
+        for (f, t, arm) in [(spring, tension, "spring_moment_arm"), (pull, control * 50.0, "pull_moment_arm")] {
+            let applied = f.apply(mb, &kin, &q, &qd, 0.0, control);
+            assert!(applied.loads.is_empty());
+            for (i, n) in model.coordinate_names.iter().enumerate() {
+                let tau: f64 = applied.generalized.iter().filter(|(c, _)| *c == i).map(|(_, v)| v).sum();
+                worst = worst.max((tau - t * get(arm, n)).abs() / t.abs());
+            }
+        }
+    }
+    println!("PathSpring, PathActuator: {} samples, within {worst:.1e} of OpenSim 4.6", refs.len());
+    assert!(worst < 1e-12, "{worst}");
+    assert!(pull.is_actuator() && !spring.is_actuator());
 }

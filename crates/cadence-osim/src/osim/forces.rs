@@ -20,7 +20,7 @@ use super::xml::{set_objects, Names, Xml, N};
 use super::Dialect;
 use crate::error::Error;
 use cadence_model::force::{
-    ActuatorActivation, ContactFriction, CoordinateActuator, CoordinateLimitForce, HuntCrossleyForce, SphereOnHalfSpace, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
+    ActuatorActivation, ContactFriction, CoordinateActuator, CoordinateLimitForce, HuntCrossleyForce, PathActuator, PathSpring, SphereOnHalfSpace, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
     SmoothSphereHalfSpaceForce, TorqueActuator,
 };
 use cadence_model::activation::{ActivationDynamics, DEFAULT_ACTIVATION_TIME_CONSTANT, DEFAULT_DEACTIVATION_TIME_CONSTANT, DEFAULT_TANH_SMOOTHING};
@@ -420,6 +420,21 @@ pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType],
                 })
             }
             "SmoothSphereHalfSpaceForce" => ForceElement::SmoothSphereHalfSpaceForce(smooth_contact(ctx, node, &name, report)?),
+            // OpenSim leaves a PathSpring's resting length, stiffness and dissipation NaN unless
+            // the file gives them, so they are required; a PathActuator's optimal force is 1.
+            "PathSpring" => ForceElement::PathSpring(PathSpring {
+                name: name.clone(),
+                path: read_path(ctx, node, report)?,
+                resting_length: finite_non_negative(x, node, "resting_length", None)?,
+                stiffness: finite_non_negative(x, node, "stiffness", None)?,
+                dissipation: finite_non_negative(x, node, "dissipation", None)?,
+            }),
+            "PathActuator" => ForceElement::PathActuator(PathActuator {
+                name: name.clone(),
+                path: read_path(ctx, node, report)?,
+                optimal_force: x.scalar(node, "optimal_force", Some(1.0))?,
+                control_range: control_range(x, node, [f64::NEG_INFINITY, f64::INFINITY])?,
+            }),
             "HuntCrossleyForce" => match hunt_crossley(ctx, node, &name, report)? {
                 Ok(f) => ForceElement::HuntCrossleyForce(f),
                 Err(why) => {
