@@ -26,15 +26,18 @@ Falisse_et_al_2022_actuators.csv: sample 0, per ActivationCoordinateActuator of 
   default_activation, min_control, max_control; actuation (computeActuation) with activation
   0.37, and the activation's derivative with that activation and control 0.8.
 
-forces4.osim (written by OpenSim 4.6, see forces4_model) and forces4_forces.csv: a ball (CustomJoint, three rotations and three
-  translations, each the identity of its coordinate, so speeds are coordinate rates) with a
-  ContactSphere off its origin, and a tilted ContactHalfSpace on ground, in a HuntCrossleyForce
-  (OpenSim writes its parameters as <HuntCrossleyForce::ContactParametersSet>) and, with the
-  same parameters, a SmoothSphereHalfSpaceForce; a PathSpring over a ground point to the ball
-  and a PathActuator. Per sample: q, qd, both contact forces' record values, the spring's
-  length, lengthening speed and tension, and both paths' moment arms (computeMomentArm) about
-  every coordinate (force and torque about the body origin, in ground, on
-  the ball and on ground); samples 0-7 in contact with sliding, sample 8 out of contact.
+forces4.osim (written by OpenSim 4.6, see forces4_model) and forces4_forces.csv: a ball
+  (CustomJoint, three rotations and three translations, each the identity of its coordinate, so
+  speeds are coordinate rates) with a ContactSphere off its origin and a tilted ContactHalfSpace
+  on ground in a HuntCrossleyForce (OpenSim writes its parameters as
+  <HuntCrossleyForce::ContactParametersSet>) and, with the same parameters, a
+  SmoothSphereHalfSpaceForce; a PathSpring over a ground point to the ball and a PathActuator;
+  two ExpressionBasedCoordinateForces (one of the shared 3-D model's, one using every operator
+  and most functions). Per sample: q, qd; both contact forces' record values (force and torque
+  about the body origin, in ground, on the ball and on ground); the spring's length,
+  lengthening speed and tension; both paths' moment arms (computeMomentArm) about every
+  coordinate; the expression forces (getForceMagnitude). Samples 0-7 have the sphere in contact
+  and sliding, sample 8 out of contact.
 
 Run from the repository root:  python3 tools/reference/osim_reader_reference.py
 """
@@ -176,7 +179,12 @@ def forces4_model():
 <PathActuator name="ball_pull"><GeometryPath name="path"><PathPointSet><objects>
 <PathPoint name="a1"><socket_parent_frame>/ground</socket_parent_frame><location>-0.2 0.4 -0.1</location></PathPoint>
 <PathPoint name="a2"><socket_parent_frame>/bodyset/ball</socket_parent_frame><location>-0.02 0.01 0</location></PathPoint>
-</objects></PathPointSet></GeometryPath><optimal_force>50</optimal_force></PathActuator></objects></ForceSet>
+</objects></PathPointSet></GeometryPath><optimal_force>50</optimal_force></PathActuator>
+<ExpressionBasedCoordinateForce name="ball_rx_passive"><coordinate>ball_rx</coordinate>
+<expression>-2.44*exp(5.05*(q-1.81))+1.51*exp(-11.88*(q+0.50))-1.0*qdot</expression></ExpressionBasedCoordinateForce>
+<ExpressionBasedCoordinateForce name="ball_ty_syntax"><coordinate>ball_ty</coordinate>
+<expression>-(10*q^2+sqrt(abs(qdot)+1))/3+sin(q)*cos(qdot)-max(q,0.1)+min(qdot,0)^3+step(q-0.01)*tanh(qdot)-2^(-q)+square(q)*cube(qdot)/recip(1.5)-log(2+q)*exp(-q)+atan(qdot)*cosh(q)</expression></ExpressionBasedCoordinateForce>
+</objects></ForceSet>
 </Model></OpenSimDocument>
 """
     with tempfile.TemporaryDirectory() as d:
@@ -210,6 +218,8 @@ def forces4(stem, path):
             labels, values = f.getRecordLabels(), f.getRecordValues(state)
             for i in range(labels.getSize()):
                 rows.append((k, "record", labels.get(i), "", values.get(i)))
+        for name in ("ball_rx_passive", "ball_ty_syntax"):
+            rows.append((k, "expression_force", name, "", osim.ExpressionBasedCoordinateForce.safeDownCast(model.getForceSet().get(name)).getForceMagnitude(state)))
         rows += [(k, "spring_length", "ball_spring", "", spring.getLength(state)), (k, "spring_speed", "ball_spring", "", spring.getLengtheningSpeed(state))]
         rows.append((k, "spring_tension", "ball_spring", "", spring.getTension(state)))
         for name in BALL_COORDS:

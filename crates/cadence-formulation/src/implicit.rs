@@ -218,6 +218,7 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
                 v
             }
             ForceElement::CoordinateLimitForce(l) => vec![l.coordinate],
+            ForceElement::ExpressionBasedCoordinateForce(f) => vec![f.coordinate],
             ForceElement::PathSpring(s) => s.path.coordinates_spanned(mb),
             ForceElement::PrescribedForce(f) => mb.coordinates_moving(f.body),
             ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) | ForceElement::PathActuator(_) => {

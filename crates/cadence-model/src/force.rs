@@ -1,7 +1,8 @@
 //! Force elements other than muscles, each as OpenSim 4.6 computes it: point-to-point springs,
 //! prescribed forces (functions of time), coordinate limit forces, actuators driven by a control
 //! (coordinate, point and torque actuators; a coordinate actuator may carry the first-order
-//! activation of OpenSim's ActivationCoordinateActuator; path actuators), path springs and
+//! activation of OpenSim's ActivationCoordinateActuator; path actuators), path springs,
+//! expression-based coordinate forces and
 //! sphere/half-space contact (smooth, and OpenSim's HuntCrossleyForce).
 //!
 //! Every element gives its effect as [`AppliedForces`]: body loads (forces at ground points and
@@ -9,6 +10,7 @@
 //! generalised forces on coordinates. All of it is generic over [`Real`]; the few switches
 //! (limit-force steps, friction saturation) branch on the values only.
 
+use crate::expression::Expression;
 use crate::function::Function1;
 use crate::multibody::{BodyLoad, Kinematics, Multibody, GROUND};
 use crate::path::GeometryPath;
@@ -441,6 +443,18 @@ fn path_tension<T: Real>(path: &GeometryPath, mb: &Multibody, kin: &Kinematics<T
     AppliedForces { loads: vec![], generalized: path.coordinates_spanned(mb).into_iter().map(|c| (c, -(tension * gradient[c]))).collect() }
 }
 
+/// OpenSim `ExpressionBasedCoordinateForce`: a generalised force on one coordinate given by an
+/// expression of its value `q` and speed `qdot` (see [`Expression`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExpressionCoordinateForce {
+    pub name: String,
+    pub coordinate: usize,
+    /// As written in the file.
+    pub text: String,
+    /// Of the variables `q`, `qdot`.
+    pub expression: Expression,
+}
+
 /// A force element of a model.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ForceElement {
@@ -454,6 +468,7 @@ pub enum ForceElement {
     HuntCrossleyForce(HuntCrossleyForce),
     PathSpring(PathSpring),
     PathActuator(PathActuator),
+    ExpressionBasedCoordinateForce(ExpressionCoordinateForce),
 }
 
 impl ForceElement {
@@ -469,6 +484,7 @@ impl ForceElement {
             ForceElement::HuntCrossleyForce(f) => &f.name,
             ForceElement::PathSpring(f) => &f.name,
             ForceElement::PathActuator(f) => &f.name,
+            ForceElement::ExpressionBasedCoordinateForce(f) => &f.name,
         }
     }
 
@@ -516,6 +532,9 @@ impl ForceElement {
             ForceElement::HuntCrossleyForce(f) => f.apply(mb, kin),
             ForceElement::PathSpring(f) => path_tension(&f.path, mb, kin, q, f.tension(mb, kin, q, qd)),
             ForceElement::PathActuator(a) => path_tension(&a.path, mb, kin, q, control * a.optimal_force),
+            ForceElement::ExpressionBasedCoordinateForce(f) => {
+                AppliedForces { loads: vec![], generalized: vec![(f.coordinate, f.expression.eval(&[q[f.coordinate], qd[f.coordinate]]))] }
+            }
         }
     }
 
@@ -527,6 +546,7 @@ impl ForceElement {
             ForceElement::PointToPointSpring(f) => (vec![f.body1, f.body2], vec![]),
             ForceElement::PrescribedForce(f) => (vec![f.body], vec![]),
             ForceElement::CoordinateLimitForce(f) => (vec![], vec![f.coordinate]),
+            ForceElement::ExpressionBasedCoordinateForce(f) => (vec![], vec![f.coordinate]),
             ForceElement::CoordinateActuator(a) => (vec![], vec![a.coordinate]),
             ForceElement::PointActuator(a) => (vec![a.body], vec![]),
             ForceElement::TorqueActuator(a) => (vec![a.body_a, a.body_b], vec![]),

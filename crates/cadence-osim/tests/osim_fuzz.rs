@@ -39,7 +39,7 @@ fn sections(text: &str) -> Vec<(usize, usize)> {
     out
 }
 
-const VALUES: [&str; 12] = ["NaN", "inf", "-1", "1e400", "abc", "", "0", "-0.5", "3 4", "1e300", "-1e-300", "2"];
+const VALUES: [&str; 16] = ["NaN", "inf", "-1", "1e400", "abc", "", "0", "-0.5", "3 4", "1e300", "-1e-300", "2", "q^q^q", "exp(qdot*1e3)", "(q", "min(q)"];
 const NAMES: [&str; 4] = ["nowhere", "/bodyset/nowhere", "/jointset/j/nothing", ""];
 const TAGS: [(&str, &str); 10] = [
     ("PathPoint", "PathPointX"),
@@ -216,6 +216,9 @@ fn mutated_force_sections_never_panic() {
     // A 2.x file with '::' names, empty elements, slope -1 axes, a locked coordinate.
     let upgrade = std::fs::read_to_string(common::fixtures().join("upgrade2x.osim")).unwrap();
     fuzz("upgrade2x.osim", &upgrade, 600, 5);
+    // Contact, path and expression forces.
+    let forces = std::fs::read_to_string(common::fixtures().join("forces4.osim")).unwrap();
+    fuzz("forces4.osim", &forces, 300, 6);
     let Some(d) = common::shared_data() else { return };
     for (rel, seed) in [("park2020/Pedaling_Model.osim", 2), ("opensim-models/arm26.osim", 3), ("opensim-models/leg6dof9musc.osim", 4)] {
         let text = std::fs::read_to_string(d.join(rel)).unwrap();

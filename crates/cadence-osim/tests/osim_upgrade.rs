@@ -393,3 +393,48 @@ fn path_springs_and_actuators_match_opensim() {
     assert!(worst < 1e-12, "{worst}");
     assert!(pull.is_actuator() && !spring.is_actuator());
 }
+
+/// ExpressionBasedCoordinateForce against OpenSim 4.6 (getForceMagnitude): one of the shared
+/// 3-D model's expressions and one using every operator and most functions.
+#[test]
+fn expression_based_coordinate_forces_match_opensim() {
+    let model = read_osim(common::fixtures().join("forces4.osim"), &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let mb = &model.multibody;
+    let refs = common::read_fixture(&common::fixtures().join("forces4_forces.csv"));
+    let mut worst = 0.0f64;
+    for s in &refs {
+        let by_name = |q: &str| model.coordinate_names.iter().map(|n| s.scalar[&(q.to_string(), n.clone())]).collect::<Vec<f64>>();
+        let (q, qd) = (by_name("q"), by_name("qd"));
+        let kin = mb.kinematics(&q, &qd, &vec![0.0; mb.nq()]);
+        for name in ["ball_rx_passive", "ball_ty_syntax"] {
+            let f = model.forces.iter().find(|f| f.element.name() == name).unwrap();
+            let applied = f.element.apply(mb, &kin, &q, &qd, 0.0, 0.0);
+            let want = s.scalar[&("expression_force".to_string(), name.to_string())];
+            assert_eq!(applied.generalized.len(), 1);
+            worst = worst.max((applied.generalized[0].1 - want).abs() / (1.0 + want.abs()));
+        }
+    }
+    println!("ExpressionBasedCoordinateForce: {} samples, within {worst:.1e} of OpenSim 4.6", refs.len());
+    assert!(worst < 1e-14, "{worst}");
+    // A bad expression is refused at its element, saying where in the expression.
+    let text = fixture("forces4.osim");
+    let bad = text.replacen("-1.0*qdot</expression>", "-1.0*qdott</expression>", 1);
+    let e = parse(&bad, false).unwrap_err();
+    assert_eq!(e.line, Some(line_of(&bad, "qdott")), "{e}");
+    assert!(e.message.contains("unknown variable 'qdott'") && e.message.contains("(expected one of: q, qdot)"), "{e}");
+}
+
+/// Every expression of the shared 3-D model's ExpressionBasedCoordinateForce set parses.
+#[test]
+fn shared_expression_force_set_parses() {
+    let Some(d) = common::shared_data() else { return };
+    let text = std::fs::read_to_string(d.join("moco-examples/example3DWalking/subject_walk_scaled_ExpressionBasedCoordinateForceSet.xml")).unwrap();
+    let mut n = 0;
+    for part in text.split("<expression>").skip(1) {
+        let e = part.split("</expression>").next().unwrap().trim();
+        let parsed = cadence_model::expression::Expression::parse(e, &["q", "qdot"]).unwrap_or_else(|m| panic!("{e}: {m}"));
+        assert!(parsed.eval(&[0.1, 0.2]).is_finite(), "{e}");
+        n += 1;
+    }
+    assert!(n >= 8, "{n}");
+}

@@ -20,9 +20,11 @@ use super::xml::{set_objects, Names, Xml, N};
 use super::Dialect;
 use crate::error::Error;
 use cadence_model::force::{
-    ActuatorActivation, ContactFriction, CoordinateActuator, CoordinateLimitForce, HuntCrossleyForce, PathActuator, PathSpring, SphereOnHalfSpace, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
+    ActuatorActivation, ContactFriction, CoordinateActuator, CoordinateLimitForce, ExpressionCoordinateForce, HuntCrossleyForce, PathActuator, PathSpring,
+    SphereOnHalfSpace, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
     SmoothSphereHalfSpaceForce, TorqueActuator,
 };
+use cadence_model::expression::Expression;
 use cadence_model::activation::{ActivationDynamics, DEFAULT_ACTIVATION_TIME_CONSTANT, DEFAULT_DEACTIVATION_TIME_CONSTANT, DEFAULT_TANH_SMOOTHING};
 use cadence_model::function::Function1;
 use cadence_model::model::{Muscle, MuscleModel};
@@ -429,6 +431,13 @@ pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType],
                 stiffness: finite_non_negative(x, node, "stiffness", None)?,
                 dissipation: finite_non_negative(x, node, "dissipation", None)?,
             }),
+            "ExpressionBasedCoordinateForce" => {
+                let coordinate = named_coordinate(ctx, node, "coordinate")?;
+                let e = x.required(node, "expression")?;
+                let text = e.text().unwrap_or("").trim().to_string();
+                let expression = Expression::parse(&text, &["q", "qdot"]).map_err(|m| x.err_in(node, e, format!("{m}: '{text}'")))?;
+                ForceElement::ExpressionBasedCoordinateForce(ExpressionCoordinateForce { name: name.clone(), coordinate, text, expression })
+            }
             "PathActuator" => ForceElement::PathActuator(PathActuator {
                 name: name.clone(),
                 path: read_path(ctx, node, report)?,
