@@ -33,8 +33,9 @@ forces4.osim (written by OpenSim 4.6, see forces4_model) and forces4_forces.csv:
   <HuntCrossleyForce::ContactParametersSet>) and, with the same parameters, a
   SmoothSphereHalfSpaceForce; a PathSpring over a ground point to the ball and a PathActuator;
   two ExpressionBasedCoordinateForces (one of the shared 3-D model's, one using every operator
-  and most functions). Per sample: q, qd; both contact forces' record values (force and torque
-  about the body origin, in ground, on the ball and on ground); the spring's length,
+  and most functions); a BushingForce between offset frames on ground and on the ball. Per
+  sample: q, qd; the contact forces' and the bushing's record values (force and torque about the
+  body origin, in ground, on the ball and on ground); the spring's length,
   lengthening speed and tension; both paths' moment arms (computeMomentArm) about every
   coordinate; the expression forces (getForceMagnitude). Samples 0-7 have the sphere in contact
   and sliding, sample 8 out of contact.
@@ -184,6 +185,11 @@ def forces4_model():
 <expression>-2.44*exp(5.05*(q-1.81))+1.51*exp(-11.88*(q+0.50))-1.0*qdot</expression></ExpressionBasedCoordinateForce>
 <ExpressionBasedCoordinateForce name="ball_ty_syntax"><coordinate>ball_ty</coordinate>
 <expression>-(10*q^2+sqrt(abs(qdot)+1))/3+sin(q)*cos(qdot)-max(q,0.1)+min(qdot,0)^3+step(q-0.01)*tanh(qdot)-2^(-q)+square(q)*cube(qdot)/recip(1.5)-log(2+q)*exp(-q)+atan(qdot)*cosh(q)</expression></ExpressionBasedCoordinateForce>
+<BushingForce name="ball_bushing"><socket_frame1>ground_bush</socket_frame1><socket_frame2>ball_bush</socket_frame2>
+<frames><PhysicalOffsetFrame name="ground_bush"><socket_parent>/ground</socket_parent><translation>0.05 0.1 -0.02</translation><orientation>0.1 0.2 0.3</orientation></PhysicalOffsetFrame>
+<PhysicalOffsetFrame name="ball_bush"><socket_parent>/bodyset/ball</socket_parent><translation>0.01 -0.02 0.03</translation><orientation>-0.2 0.1 0.05</orientation></PhysicalOffsetFrame></frames>
+<rotational_stiffness>30 40 50</rotational_stiffness><translational_stiffness>1000 1200 800</translational_stiffness>
+<rotational_damping>0.5 0.6 0.7</rotational_damping><translational_damping>10 12 8</translational_damping></BushingForce>
 </objects></ForceSet>
 </Model></OpenSimDocument>
 """
@@ -201,7 +207,7 @@ def forces4(stem, path):
     model = osim.Model(path)
     state = model.initSystem()
     cs = model.getCoordinateSet()
-    forces = [model.getForceSet().get(n) for n in ("ball_contact", "ball_smooth")]
+    forces = [model.getForceSet().get(n) for n in ("ball_contact", "ball_smooth", "ball_bushing")]
     spring = osim.PathSpring.safeDownCast(model.getForceSet().get("ball_spring"))
     pull = osim.PathActuator.safeDownCast(model.getForceSet().get("ball_pull"))
     rng = np.random.default_rng(109)

@@ -2,7 +2,7 @@
 //! prescribed forces (functions of time), coordinate limit forces, actuators driven by a control
 //! (coordinate, point and torque actuators; a coordinate actuator may carry the first-order
 //! activation of OpenSim's ActivationCoordinateActuator; path actuators), path springs,
-//! expression-based coordinate forces and
+//! expression-based coordinate forces, bushings and
 //! sphere/half-space contact (smooth, and OpenSim's HuntCrossleyForce).
 //!
 //! Every element gives its effect as [`AppliedForces`]: body loads (forces at ground points and
@@ -455,6 +455,70 @@ pub struct ExpressionCoordinateForce {
     pub expression: Expression,
 }
 
+/// OpenSim `BushingForce` (Simbody's LinearBushing): frame M (on body 2) against frame F (on
+/// body 1), deflections `q` = the body-fixed X-Y-Z angles of M in F and the position of M's
+/// origin in F, their rates `qdot` (angles' rates from M's angular velocity in F; the position's
+/// derivative in F); generalised bushing force `f = -(k q + d qdot)` per component, applied as
+/// the moment `N(q)^T f_rot` on M (N maps M's angular velocity in M to the angles' rates) and
+/// the force `f_trans` (in F) at M's origin, the opposite on body 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BushingForce {
+    pub name: String,
+    /// (body, frame in that body) of F (body 1) and of M (body 2).
+    pub frames: [(usize, Transform<f64>); 2],
+    pub rotational_stiffness: [f64; 3],
+    pub translational_stiffness: [f64; 3],
+    pub rotational_damping: [f64; 3],
+    pub translational_damping: [f64; 3],
+}
+
+impl BushingForce {
+    /// The deflections `q` and their rates (rotations first).
+    pub fn deflection<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> ([T; 6], [T; 6]) {
+        let [(b1, f1), (b2, f2)] = &self.frames;
+        let (b1, b2) = (*b1, *b2);
+        let (xf, xm) = self.frames_in_ground(kin);
+        let r = xf.rot.transpose().mul_mat(&xm.rot).0;
+        let p = xf.rot.transpose().mul_vec(&(xm.pos - xf.pos));
+        // R_FM = Rx(q0) Ry(q1) Rz(q2).
+        let q = [(-r[1][2]).atan2(r[2][2]), r[0][2].asin(), (-r[0][1]).atan2(r[0][0])];
+        let w = xm.rot.transpose().mul_vec(&(kin.omega[b2] - kin.omega[b1]));
+        let (s1, c1, s2, c2) = (q[1].sin(), q[1].cos(), q[2].sin(), q[2].cos());
+        let qd_rot = [(c2 * w.0[0] - s2 * w.0[1]) / c1, s2 * w.0[0] + c2 * w.0[1], w.0[2] - s1 * (c2 * w.0[0] - s2 * w.0[1]) / c1];
+        let v_m = mb.point_velocity(kin, b2, &Vec3::cst(f2.pos.0));
+        let v_f = mb.point_velocity(kin, b1, &Vec3::cst(f1.pos.0));
+        let pd = xf.rot.transpose().mul_vec(&(v_m - v_f - kin.omega[b1].cross(&(xm.pos - xf.pos))));
+        ([q[0], q[1], q[2], p.0[0], p.0[1], p.0[2]], [qd_rot[0], qd_rot[1], qd_rot[2], pd.0[0], pd.0[1], pd.0[2]])
+    }
+
+    pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
+        let (q, qd) = self.deflection(mb, kin);
+        let k: Vec<f64> = self.rotational_stiffness.iter().chain(&self.translational_stiffness).copied().collect();
+        let d: Vec<f64> = self.rotational_damping.iter().chain(&self.translational_damping).copied().collect();
+        let f: Vec<T> = (0..6).map(|i| -(q[i] * k[i] + qd[i] * d[i])).collect();
+        let (s1, c1, s2, c2) = (q[1].sin(), q[1].cos(), q[2].sin(), q[2].cos());
+        // N^T f_rot, N as in `deflection`.
+        let m_m = Vec3::new(
+            c2 / c1 * f[0] + s2 * f[1] - s1 * c2 / c1 * f[2],
+            -s2 / c1 * f[0] + c2 * f[1] + s1 * s2 / c1 * f[2],
+            f[2],
+        );
+        let (xf, xm) = self.frames_in_ground(kin);
+        let moment = xm.rot.mul_vec(&m_m);
+        let force = xf.rot.mul_vec(&Vec3::new(f[3], f[4], f[5]));
+        let mut out = AppliedForces::none();
+        out.push_load(self.frames[1].0, xm.pos, force, moment);
+        out.push_load(self.frames[0].0, xm.pos, -force, -moment);
+        out
+    }
+
+    /// Frames F and M in ground.
+    fn frames_in_ground<T: Real>(&self, kin: &Kinematics<T>) -> (Transform<T>, Transform<T>) {
+        let [(b1, f1), (b2, f2)] = &self.frames;
+        (kin.pose[*b1].compose_const(f1), kin.pose[*b2].compose_const(f2))
+    }
+}
+
 /// A force element of a model.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ForceElement {
@@ -469,6 +533,7 @@ pub enum ForceElement {
     PathSpring(PathSpring),
     PathActuator(PathActuator),
     ExpressionBasedCoordinateForce(ExpressionCoordinateForce),
+    BushingForce(BushingForce),
 }
 
 impl ForceElement {
@@ -485,6 +550,7 @@ impl ForceElement {
             ForceElement::PathSpring(f) => &f.name,
             ForceElement::PathActuator(f) => &f.name,
             ForceElement::ExpressionBasedCoordinateForce(f) => &f.name,
+            ForceElement::BushingForce(f) => &f.name,
         }
     }
 
@@ -535,6 +601,7 @@ impl ForceElement {
             ForceElement::ExpressionBasedCoordinateForce(f) => {
                 AppliedForces { loads: vec![], generalized: vec![(f.coordinate, f.expression.eval(&[q[f.coordinate], qd[f.coordinate]]))] }
             }
+            ForceElement::BushingForce(f) => f.apply(mb, kin),
         }
     }
 
@@ -547,6 +614,7 @@ impl ForceElement {
             ForceElement::PrescribedForce(f) => (vec![f.body], vec![]),
             ForceElement::CoordinateLimitForce(f) => (vec![], vec![f.coordinate]),
             ForceElement::ExpressionBasedCoordinateForce(f) => (vec![], vec![f.coordinate]),
+            ForceElement::BushingForce(f) => (vec![f.frames[0].0, f.frames[1].0], vec![]),
             ForceElement::CoordinateActuator(a) => (vec![], vec![a.coordinate]),
             ForceElement::PointActuator(a) => (vec![a.body], vec![]),
             ForceElement::TorqueActuator(a) => (vec![a.body_a, a.body_b], vec![]),

@@ -204,15 +204,15 @@ fn unsupported_forces_and_wraps_are_named() {
     let text = std::fs::read_to_string(&p).unwrap();
     let line_of = |t: &str, needle: &str| t[..t.find(needle).unwrap()].matches('\n').count() + 1;
     // A force type the reader does not know.
-    let extra = "\t\t\t\t<BushingForce name=\"spring_q2\">\n\t\t\t\t\t<socket_frame1>/ground</socket_frame1>\n\t\t\t\t</BushingForce>\n";
+    let extra = "\t\t\t\t<ElasticFoundationForce name=\"spring_q2\">\n\t\t\t\t\t<transition_velocity>0.1</transition_velocity>\n\t\t\t\t</ElasticFoundationForce>\n";
     let i = text.find("\t\t\t</objects>\n\t\t</ForceSet>").unwrap();
     let bad = format!("{}{}{}", &text[..i], extra, &text[i..]);
     let lenient = cadence_osim::parse_osim(&bad, &p, &ReadOptions::default()).unwrap();
     let n = &lenient.report.unsupported[0];
-    assert_eq!((n.element.as_str(), n.name.as_str(), n.line), ("BushingForce", "spring_q2", line_of(&bad, "<BushingForce")));
+    assert_eq!((n.element.as_str(), n.name.as_str(), n.line), ("ElasticFoundationForce", "spring_q2", line_of(&bad, "<ElasticFoundationForce")));
     let e = cadence_osim::parse_osim(&bad, &p, &ReadOptions { strict: true, ..Default::default() }).unwrap_err();
     assert_eq!(e.line, Some(n.line));
-    assert!(e.to_string().contains("BushingForce"), "{e}");
+    assert!(e.to_string().contains("ElasticFoundationForce"), "{e}");
     // A wrap object type that is not supported: the path keeps its points, the wrap is named.
     let torus = text.replacen("<WrapCylinder name=\"cyl_short\">", "<WrapTorus name=\"cyl_short\">", 1);
     let j = torus.find("<WrapTorus").unwrap();

@@ -240,7 +240,7 @@ fn files_opensim_refuses_are_refused_with_the_reason() {
 fn strict_lists_every_unsupported_item_grouped() {
     let text = fixture("upgrade2x.osim").replacen(
         "<HuntCrossleyForce name=\"heel_contact\">",
-        "<BushingForce name=\"b1\"/>\n\t\t\t\t<BushingForce name=\"b2\"/>\n\t\t\t\t<HuntCrossleyForce name=\"heel_contact\">",
+        "<ElasticFoundationForce name=\"b1\"/>\n\t\t\t\t<ElasticFoundationForce name=\"b2\"/>\n\t\t\t\t<HuntCrossleyForce name=\"heel_contact\">",
         1,
     );
     // A contact between two spheres is not represented: one more unsupported type.
@@ -255,7 +255,7 @@ fn strict_lists_every_unsupported_item_grouped() {
     let n = lenient.report.unsupported.len();
     assert!(n >= 3, "{}", lenient.report);
     assert!(e.message.starts_with(&format!("unsupported (strict mode): {n} unsupported items of ")), "{e}");
-    assert!(e.message.contains("\n  BushingForce (2):\n    line "), "{e}");
+    assert!(e.message.contains("\n  ElasticFoundationForce (2):\n    line "), "{e}");
     assert!(e.message.contains(&format!("line {} 'b2'", line_of(&text, "\"b2\""))), "{e}");
     assert!(e.message.contains("\n  HuntCrossleyForce (1):"), "{e}");
     for note in &lenient.report.unsupported {
@@ -315,16 +315,16 @@ fn every_shared_model_reads_with_nothing_unsupported() {
     }
 }
 
-/// HuntCrossleyForce and SmoothSphereHalfSpaceForce (sphere on a tilted half-space, sliding)
-/// against OpenSim 4.6's record values: the force and the torque about the body origin on the
-/// ball, in ground.
+/// HuntCrossleyForce and SmoothSphereHalfSpaceForce (sphere on a tilted half-space, sliding) and
+/// a BushingForce between offset frames, against OpenSim 4.6's record values: the force and the
+/// torque about the body origin on the ball, in ground.
 #[test]
 fn contact_forces_match_opensim() {
     let model = read_osim(common::fixtures().join("forces4.osim"), &ReadOptions { strict: true, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
     let mb = &model.multibody;
     let ball = mb.bodies.iter().position(|b| b.name == "ball").unwrap();
     let refs = common::read_fixture(&common::fixtures().join("forces4_forces.csv"));
-    for (kind, record) in [("HuntCrossleyForce", "ball_contact.ball"), ("SmoothSphereHalfSpaceForce", "ball_smooth.Sphere")] {
+    for (kind, record) in [("HuntCrossleyForce", "ball_contact.ball"), ("SmoothSphereHalfSpaceForce", "ball_smooth.Sphere"), ("BushingForce", "ball_bushing.ball_bush")] {
         let f = &model.forces.iter().find(|f| f.opensim_type == kind).expect("read").element;
         let (mut worst, mut in_contact) = (0.0f64, 0);
         for (k, s) in refs.iter().enumerate() {
@@ -346,13 +346,13 @@ fn contact_forces_match_opensim() {
             for i in 0..3 {
                 worst = worst.max((force[i] - rec("force", i)).abs() / scale).max((torque[i] - rec("torque", i)).abs() / scale);
             }
-            if rec("force", 1).abs() > 1.0 {
+            if rec("force", 1).abs() > 1.0 || kind == "BushingForce" {
                 in_contact += 1;
             } else if kind == "HuntCrossleyForce" {
                 assert!(applied.loads.is_empty(), "sample {k}: no contact in OpenSim");
             }
         }
-        println!("{kind}: {in_contact} of {} samples in contact, force and torque within {worst:.1e} (relative to the normal force)", refs.len());
+        println!("{kind}: {in_contact} of {} samples loaded (in contact), force and torque within {worst:.1e} (relative to 1 + |F_y|)", refs.len());
         assert!(in_contact >= 7, "{kind}");
         assert!(worst < 1e-12, "{kind}: {worst}");
     }

@@ -20,7 +20,7 @@ use super::xml::{set_objects, Names, Xml, N};
 use super::Dialect;
 use crate::error::Error;
 use cadence_model::force::{
-    ActuatorActivation, ContactFriction, CoordinateActuator, CoordinateLimitForce, ExpressionCoordinateForce, HuntCrossleyForce, PathActuator, PathSpring,
+    ActuatorActivation, BushingForce, ContactFriction, CoordinateActuator, CoordinateLimitForce, ExpressionCoordinateForce, HuntCrossleyForce, PathActuator, PathSpring,
     SphereOnHalfSpace, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
     SmoothSphereHalfSpaceForce, TorqueActuator,
 };
@@ -431,6 +431,27 @@ pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType],
                 stiffness: finite_non_negative(x, node, "stiffness", None)?,
                 dissipation: finite_non_negative(x, node, "dissipation", None)?,
             }),
+            "BushingForce" => {
+                // 4.x: sockets to two frames; 3.x: body names with a location and orientation.
+                let mut frame = |k: u8| -> Result<(usize, Transform<f64>), Error> {
+                    let (b, offset) = ctx.frame(node, &format!("body_{k}"), &format!("socket_frame{k}"), report)?;
+                    let local = Transform::from_xyz(
+                        x.fixed(node, &format!("location_body_{k}"), Some([0.0; 3]))?,
+                        x.fixed(node, &format!("orientation_body_{k}"), Some([0.0; 3]))?,
+                    );
+                    Ok((b, offset.compose(&local)))
+                };
+                let frames = [frame(1)?, frame(2)?];
+                let vec3 = |tag: &str| x.fixed(node, tag, Some([0.0; 3]));
+                ForceElement::BushingForce(BushingForce {
+                    name: name.clone(),
+                    frames,
+                    rotational_stiffness: vec3("rotational_stiffness")?,
+                    translational_stiffness: vec3("translational_stiffness")?,
+                    rotational_damping: vec3("rotational_damping")?,
+                    translational_damping: vec3("translational_damping")?,
+                })
+            }
             "ExpressionBasedCoordinateForce" => {
                 let coordinate = named_coordinate(ctx, node, "coordinate")?;
                 let e = x.required(node, "expression")?;
