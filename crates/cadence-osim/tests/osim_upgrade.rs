@@ -438,3 +438,20 @@ fn shared_expression_force_set_parses() {
     }
     assert!(n >= 8, "{n}");
 }
+
+/// A 3.x BushingForce names its bodies and places its frames with location/orientation pairs.
+#[test]
+fn opensim_3x_bushing_frames() {
+    let text = fixture("joints3.osim");
+    let bushing = "<BushingForce name=\"hip_bushing\">\n<body_1>ground</body_1>\n<body_2>thigh</body_2>\n<location_body_1>0.1 0.2 0.3</location_body_1>\n<orientation_body_1>0.3 0 0</orientation_body_1>\n<location_body_2>0 -0.1 0</location_body_2>\n<rotational_stiffness>1 2 3</rotational_stiffness>\n</BushingForce>\n";
+    let i = text.find("<ForceSet").expect("joints3.osim has a ForceSet");
+    let j = i + text[i..].find("<objects>").unwrap() + "<objects>".len();
+    let m = parse(&format!("{}\n{bushing}{}", &text[..j], &text[j..]), false).unwrap_or_else(|e| panic!("{e}"));
+    let f = m.forces.iter().find(|f| f.element.name() == "hip_bushing").expect("read");
+    let cadence_model::force::ForceElement::BushingForce(b) = &f.element else { panic!("not a bushing") };
+    let thigh = m.multibody.bodies.iter().position(|b| b.name == "thigh").unwrap();
+    assert_eq!((b.frames[0].0, b.frames[1].0), (0, thigh));
+    assert_eq!(b.frames[0].1, cadence_model::spatial::Transform::from_xyz([0.1, 0.2, 0.3], [0.3, 0.0, 0.0]));
+    assert_eq!(b.frames[1].1.pos.0, [0.0, -0.1, 0.0]);
+    assert_eq!((b.rotational_stiffness, b.translational_stiffness), ([1.0, 2.0, 3.0], [0.0; 3]));
+}
