@@ -40,6 +40,13 @@ forces4.osim (written by OpenSim 4.6, see forces4_model) and forces4_forces.csv:
   coordinate; the expression forces (getForceMagnitude). Samples 0-7 have the sphere in contact
   and sliding, sample 8 out of contact.
 
+2D_gait_components.csv: the shared moco-examples/example2DWalking/2D_gait.osim, whose muscles,
+  contact forces and actuator are in the model's <components>, not its ForceSet: sample 0 the
+  number of muscles and of forces (OpenSim's getMuscles, getForceSet are empty there, so counted
+  over getComponentsList), per muscle max_isometric_force, optimal_fiber_length,
+  tendon_slack_length, pennation_angle_at_optimal and length at the default pose; samples 1-3
+  every coordinate's q (uniform in its range, seeded) and every muscle's length.
+
 Run from the repository root:  python3 tools/reference/osim_reader_reference.py
 """
 
@@ -263,8 +270,37 @@ def actuators(stem, path):
     write_fixture(os.path.join(FIXTURES, f"{stem}_actuators.csv"), rows)
 
 
+def components(stem, path):
+    model = osim.Model(path)
+    state = model.initSystem()
+    muscles = [osim.Muscle.safeDownCast(c) for c in model.getComponentsList() if osim.Muscle.safeDownCast(c) is not None]
+    forces = [c for c in model.getComponentsList() if osim.Force.safeDownCast(c) is not None]
+    rows = [(0, "count", "muscles", "", len(muscles)), (0, "count", "forces", "", len(forces))]
+    for m in muscles:
+        rows += scalars(m.getName(), {
+            "max_isometric_force": m.getMaxIsometricForce(),
+            "optimal_fiber_length": m.getOptimalFiberLength(),
+            "tendon_slack_length": m.getTendonSlackLength(),
+            "pennation_angle_at_optimal": m.getPennationAngleAtOptimalFiberLength(),
+        })
+    model.realizePosition(state)
+    rows += [(0, "length", m.getName(), "", m.getLength(state)) for m in muscles]
+    cs = model.getCoordinateSet()
+    rng = np.random.default_rng(110)
+    for k in range(1, 4):
+        for i in range(cs.getSize()):
+            c = cs.get(i)
+            v = rng.uniform(c.getRangeMin(), c.getRangeMax())
+            c.setValue(state, float(v), False)
+            rows.append((k, "q", c.getName(), "", v))
+        model.realizePosition(state)
+        rows += [(k, "length", m.getName(), "", m.getLength(state)) for m in muscles]
+    write_fixture(os.path.join(FIXTURES, f"{stem}_components.csv"), rows)
+
+
 if __name__ == "__main__":
     run([("upgrade2x", UPGRADE)], reader)
     run([("subject_walk_scaled", WALK)], motion_types)
     run([("forces4", FORCES4)], forces4)
+    run([("2D_gait", os.path.join(SHARED, "moco-examples", "example2DWalking", "2D_gait.osim"))], components)
     run([("Falisse_et_al_2022", os.path.join(SHARED, "predsim", "Falisse_et_al_2022", "Falisse_et_al_2022.osim"))], actuators)

@@ -455,3 +455,37 @@ fn opensim_3x_bushing_frames() {
     assert_eq!(b.frames[1].1.pos.0, [0.0, -0.1, 0.0]);
     assert_eq!((b.rotational_stiffness, b.translational_stiffness), ([1.0, 2.0, 3.0], [0.0; 3]));
 }
+
+/// Forces in the model's own <components> (Moco's 2D gait model keeps its muscles, contacts and
+/// actuator there) are read as the ForceSet's, against OpenSim 4.6.
+#[test]
+fn forces_in_model_components_match_opensim() {
+    let Some(d) = common::shared_data() else { return };
+    let model = read_osim(d.join("moco-examples/example2DWalking/2D_gait.osim"), &ReadOptions { strict: true, ..Default::default() }).unwrap();
+    assert!(model.report.ignored.is_empty(), "{}", model.report);
+    let refs = common::read_fixture(&common::fixtures().join("2D_gait_components.csv"));
+    let get = |k: usize, q: &str, n: &str| refs[k].scalar[&(q.to_string(), n.to_string())];
+    assert_eq!(model.muscles.len() as f64, get(0, "count", "muscles"));
+    assert_eq!((model.muscles.len() + model.forces.len()) as f64, get(0, "count", "forces"));
+    let mb = &model.multibody;
+    let mut worst = 0.0f64;
+    for (k, s) in refs.iter().enumerate() {
+        let q: Vec<f64> = if k == 0 {
+            mb.coordinates.iter().map(|c| c.default_value).collect()
+        } else {
+            model.coordinate_names.iter().map(|n| s.scalar[&("q".to_string(), n.clone())]).collect()
+        };
+        let zero = vec![0.0; mb.nq()];
+        let kin = mb.kinematics(&q, &zero, &zero);
+        for m in &model.muscles {
+            if k == 0 {
+                assert_eq!(m.max_isometric_force(), get(0, "max_isometric_force", &m.name));
+                assert_eq!(m.optimal_fiber_length(), get(0, "optimal_fiber_length", &m.name));
+                assert_eq!(m.tendon_slack_length(), get(0, "tendon_slack_length", &m.name));
+            }
+            worst = worst.max((m.path.length(mb, &kin, &q) - get(k, "length", &m.name)).abs());
+        }
+    }
+    println!("2D_gait: {} muscles and {} other forces from <components>; lengths within {worst:.1e} m of OpenSim 4.6", model.muscles.len(), model.forces.len());
+    assert!(worst < 1e-12, "{worst}");
+}

@@ -312,13 +312,39 @@ pub struct Forces {
 
 const MUSCLE_TYPES: [&str; 3] = ["Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFregly2016Muscle"];
 
+/// The other force types [`read_forces`] turns into model forces.
+const FORCE_TYPES: [&str; 13] = [
+    "PointToPointSpring",
+    "PrescribedForce",
+    "CoordinateLimitForce",
+    "CoordinateActuator",
+    "ActivationCoordinateActuator",
+    "PointActuator",
+    "TorqueActuator",
+    "SmoothSphereHalfSpaceForce",
+    "HuntCrossleyForce",
+    "PathSpring",
+    "PathActuator",
+    "ExpressionBasedCoordinateForce",
+    "BushingForce",
+];
+
+/// A muscle or force type the reader reads, wherever the model holds it: in the ForceSet or in
+/// the model's own components.
+pub fn is_read_force(tag: &str) -> bool {
+    MUSCLE_TYPES.contains(&tag) || FORCE_TYPES.contains(&tag)
+}
+
 /// Read the ForceSet (and the ProbeSet).
 pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType], report: &mut Report) -> Result<Forces, Error> {
     let x = ctx.x;
     let mut out = Forces::default();
-    // Muscles and other forces share one namespace (OpenSim's ForceSet).
+    // Muscles and other forces share one namespace (OpenSim's ForceSet). A 4.x model may also
+    // hold forces in its own <components> list (Moco's 2D gait model does): OpenSim applies
+    // them as it applies the ForceSet's.
     let mut names = Names::new("force");
-    for node in Xml::child(ctx.model, "ForceSet").into_iter().flat_map(set_objects) {
+    let in_components = Xml::child(ctx.model, "components").into_iter().flat_map(Xml::elements).filter(|c| is_read_force(c.tag_name().name()));
+    for node in Xml::child(ctx.model, "ForceSet").into_iter().flat_map(set_objects).chain(in_components) {
         let tag = node.tag_name().name();
         let name = x.name(node)?.to_string();
         names.claim(x, node, &name)?;

@@ -382,8 +382,8 @@ fn note_model_elements(x: &Xml, model: N, report: &mut Report) {
         if NOT_YET_READ.contains(&tag) {
             let items: Vec<N> = if tag == "components" { Xml::elements(e).collect() } else { set_objects(e).collect() };
             for item in items {
-                // Offset frames are read where a joint refers to them.
-                if item.tag_name().name() == "PhysicalOffsetFrame" {
+                // Offset frames are read where a joint refers to them, forces by `forces`.
+                if item.tag_name().name() == "PhysicalOffsetFrame" || (tag == "components" && forces::is_read_force(item.tag_name().name())) {
                     continue;
                 }
                 report.ignored.push(Note {
