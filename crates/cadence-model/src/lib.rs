@@ -8,6 +8,7 @@ pub mod expression;
 pub mod force;
 pub mod function;
 pub mod integrate;
+pub mod metabolics;
 pub mod model;
 pub mod multibody;
 pub mod muscle;

@@ -15,6 +15,7 @@ use crate::bike_rider::BikeRiderLayout;
 use crate::formulation::{self, TaskActuator, ExplicitOptions, ImplicitOptions, VariableLayout};
 use crate::goals::average_power::add_average_power;
 use crate::goals::effort::EffortGoal;
+use crate::goals::metabolics::{MetabolicGoal, MetabolicsSpec};
 use crate::goals::outputs::{angle_unit, resolve};
 use crate::goals::periodic::add_periodic;
 use crate::goals::tracking::{tracking_cost, TrackingBlock, TrackingGoal};
@@ -123,6 +124,10 @@ pub struct CyclingTask {
     /// Outputs that follow reference series (`[[task.tracking]]`).
     pub tracking: Vec<TrackingGoal>,
     pub guess: GuessSpec,
+    /// Report the metabolic rate (`[task.metabolics]`).
+    pub metabolics: Option<MetabolicsSpec>,
+    /// Minimise the smoothed metabolic rate (`[task.metabolic]`).
+    pub metabolic: Option<MetabolicGoal>,
 }
 
 impl Default for CyclingTask {
@@ -146,6 +151,8 @@ impl Default for CyclingTask {
             defect_scale: DefectScale::default(),
             tracking: vec![],
             guess: GuessSpec::default(),
+            metabolics: None,
+            metabolic: None,
         }
     }
 }
@@ -171,6 +178,9 @@ impl CyclingTask {
         check_range("task.revolutions", self.revolutions, 0.25, 20.0)?;
         check_range("task.crank_start_rad", self.crank_start_rad, -100.0, 100.0)?;
         self.effort.validate()?;
+        if let Some(g) = &self.metabolic {
+            g.validate()?;
+        }
         if self.accelerations.is_some() && self.formulation != FormulationChoice::Explicit {
             return Err("task.accelerations applies to task.formulation = \"explicit\" only".into());
         }
@@ -255,6 +265,8 @@ pub struct CyclingProblem {
     /// What the model source warned about (for example an OpenSim element read only in part),
     /// for the run's output and summary.json.
     pub warnings: Vec<String>,
+    /// The metabolics probe `[task.metabolics]` resolved to.
+    pub metabolics: Option<crate::goals::metabolics::ResolvedMetabolics>,
 }
 
 /// Glob match: `*` any run of characters, `?` exactly one.
@@ -274,7 +286,7 @@ fn glob(pattern: &str, name: &str) -> bool {
 pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, String> {
     task.validate()?;
     let LoadedModel { mut model, osim, rider } = loaded;
-    let warnings: Vec<String> = match &osim {
+    let mut warnings: Vec<String> = match &osim {
         Some(o) => o.report.unsupported.iter().map(|n| format!("unsupported: {n}")).chain(o.report.warnings.iter().map(|n| n.to_string())).collect(),
         None => vec![],
     };
@@ -292,6 +304,14 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
             }
         }
     }
+    let metabolics = match &task.metabolics {
+        Some(spec) => {
+            let r = spec.resolve(&model)?;
+            warnings.extend(r.warnings.iter().cloned());
+            Some(r)
+        }
+        None => None,
+    };
     let model = Arc::new(model);
     let t_end = task.duration();
     let isokinetic = task.isokinetic();
@@ -352,6 +372,10 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     apply_defect_scale(&mut problem, &vars, &task.defect_scale);
 
     task.effort.add_to(&mut problem, &model, &vars);
+    if let Some(goal) = &task.metabolic {
+        let mass = crate::goals::metabolics::body_mass(&model, rider.as_ref());
+        warnings.extend(goal.add_to(&mut problem, &model, &vars, mass)?);
+    }
 
     // Periodicity: states return to their start, the crank `revolutions` turns further. A
     // motor-held crank and a locked coordinate are periodic through their bounds already (rows
@@ -387,7 +411,7 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
         problem.costs.push(cost);
         tracked.push(Tracked { goal: g.clone(), block: Arc::new(TrackingBlock { model: model.clone(), kind }), inputs, reference });
     }
-    let mut cp = CyclingProblem { model, osim, rider, vars, problem, guess: Trajectory::default(), task: task.clone(), crank, tracked, warnings };
+    let mut cp = CyclingProblem { model, osim, rider, vars, problem, guess: Trajectory::default(), task: task.clone(), crank, tracked, warnings, metabolics };
     cp.guess = guess::initial_guess(&cp)?;
     Ok(cp)
 }
