@@ -1,14 +1,19 @@
 //! Force elements other than muscles, each as OpenSim 4.6 computes it: point-to-point springs,
 //! prescribed forces (functions of time), coordinate limit forces, actuators driven by a control
-//! (coordinate, point and torque actuators) and smooth sphere/half-space contact.
+//! (coordinate, point and torque actuators; a coordinate actuator may carry the first-order
+//! activation of OpenSim's ActivationCoordinateActuator; path actuators), path springs,
+//! expression-based coordinate forces, bushings and
+//! sphere/half-space contact (smooth, and OpenSim's HuntCrossleyForce).
 //!
 //! Every element gives its effect as [`AppliedForces`]: body loads (forces at ground points and
 //! torques, in ground coordinates, for [`Multibody::inverse_dynamics`] and friends) plus
 //! generalised forces on coordinates. All of it is generic over [`Real`]; the few switches
 //! (limit-force steps, friction saturation) branch on the values only.
 
+use crate::expression::Expression;
 use crate::function::Function1;
 use crate::multibody::{BodyLoad, Kinematics, Multibody, GROUND};
+use crate::path::GeometryPath;
 use crate::scalar::Real;
 use crate::spatial::{Transform, Vec3};
 
@@ -197,14 +202,34 @@ impl CoordinateLimitForce {
     }
 }
 
-/// OpenSim `CoordinateActuator`: generalised force `optimal_force * control`.
+/// OpenSim `CoordinateActuator`: generalised force `optimal_force * control`. An OpenSim
+/// `ActivationCoordinateActuator` is one with [`CoordinateActuator::activation`]: its force is
+/// `optimal_force * a` with `a` its activation state, so [`ForceElement::apply`]'s `control` is
+/// then that activation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoordinateActuator {
     pub name: String,
     pub coordinate: usize,
     pub optimal_force: f64,
-    /// Control bounds (OpenSim `min_control`, `max_control`; infinite when not set).
+    /// Control bounds (OpenSim `min_control`, `max_control`; infinite when not set). For an
+    /// actuator with activation they bound the activation too.
     pub control_range: [f64; 2],
+    pub activation: Option<ActuatorActivation>,
+}
+
+/// The first-order activation of an OpenSim `ActivationCoordinateActuator`:
+/// `da/dt = (u - a) / time_constant` for control `u` (no clamping: the actuator is bidirectional).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActuatorActivation {
+    pub time_constant: f64,
+    /// The activation in the default state.
+    pub default_activation: f64,
+}
+
+impl ActuatorActivation {
+    pub fn rate<T: Real>(&self, control: T, activation: T) -> T {
+        (control - activation) / T::cst(self.time_constant)
+    }
 }
 
 /// OpenSim `PointActuator`: force `optimal_force * control` along the unit `direction`.
@@ -234,11 +259,9 @@ pub struct TorqueActuator {
     pub control_range: [f64; 2],
 }
 
-/// OpenSim `SmoothSphereHalfSpaceForce` (Simbody's, Serrancoli et al. 2019): smoothed Hertz
-/// normal force with Hunt-Crossley dissipation and smoothed Stribeck friction.
+/// A sphere on one body against a half-space on another: the geometry of both contact models.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SmoothSphereHalfSpaceForce {
-    pub name: String,
+pub struct SphereOnHalfSpace {
     pub sphere_body: usize,
     /// Sphere centre in its body frame.
     pub sphere_location: [f64; 3],
@@ -246,12 +269,76 @@ pub struct SmoothSphereHalfSpaceForce {
     pub half_space_body: usize,
     /// Half-space frame in its body frame; the solid is its +x side, its surface the x = 0 plane.
     pub half_space_frame: Transform<f64>,
-    pub stiffness: f64,
-    pub dissipation: f64,
+}
+
+/// Where and how fast a sphere meets a half-space (ground frame).
+pub struct ContactKinematics<T> {
+    /// Into the half-space's solid.
+    pub normal: Vec3<T>,
+    /// How deep the sphere reaches into the solid (negative when apart).
+    pub depth: T,
+    /// Halfway between the sphere's deepest point and the plane.
+    pub point: Vec3<T>,
+    /// Velocity of the sphere's body relative to the half-space's at `point`, along `normal`
+    /// (the depth's rate) and tangential.
+    pub normal_speed: T,
+    pub tangential_velocity: Vec3<T>,
+}
+
+impl SphereOnHalfSpace {
+    pub fn kinematics<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> ContactKinematics<T> {
+        let centre = mb.point_position(kin, self.sphere_body, &Vec3::cst(self.sphere_location));
+        let hs = kin.pose[self.half_space_body].compose(&Transform::lift(&self.half_space_frame));
+        let normal = Vec3::new(hs.rot.0[0][0], hs.rot.0[1][0], hs.rot.0[2][0]);
+        let depth = (centre - hs.pos).dot(&normal) + self.radius;
+        let point = centre + normal.scale(T::cst(self.radius)) - normal.scale(depth * 0.5);
+        let station = |b: usize| kin.pose[b].inverse().apply(&point);
+        let v1 = mb.point_velocity(kin, self.sphere_body, &station(self.sphere_body));
+        let v2 = mb.point_velocity(kin, self.half_space_body, &station(self.half_space_body));
+        let v = v1 - v2;
+        let normal_speed = v.dot(&normal);
+        let tangential_velocity = v - normal.scale(normal_speed);
+        ContactKinematics { normal, depth, point, normal_speed, tangential_velocity }
+    }
+
+    /// Loads of a contact force on the half-space body at the contact point (the sphere body
+    /// gets the opposite).
+    fn loads<T: Real>(&self, force: Vec3<T>, point: Vec3<T>) -> AppliedForces<T> {
+        let mut out = AppliedForces::none();
+        out.push_load(self.sphere_body, point, -force, Vec3::zero());
+        out.push_load(self.half_space_body, point, force, Vec3::zero());
+        out
+    }
+}
+
+/// Stribeck-like friction of both contact models: per unit normal force,
+/// `min(v/v_t, 1) (mu_d + 2 (mu_s - mu_d) / (1 + (v/v_t)^2)) + mu_v v` at slip speed `v`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactFriction {
     pub static_friction: f64,
     pub dynamic_friction: f64,
     pub viscous_friction: f64,
     pub transition_velocity: f64,
+}
+
+impl ContactFriction {
+    pub fn coefficient<T: Real>(&self, slip_speed: T) -> T {
+        let vrel = slip_speed / self.transition_velocity;
+        let sat = if vrel.re() < 1.0 { vrel } else { T::one() };
+        let mu = self.dynamic_friction;
+        sat * ((vrel * vrel + 1.0).recip() * ((self.static_friction - mu) * 2.0) + mu) + slip_speed * self.viscous_friction
+    }
+}
+
+/// OpenSim `SmoothSphereHalfSpaceForce` (Simbody's, Serrancoli et al. 2019): smoothed Hertz
+/// normal force with Hunt-Crossley dissipation and smoothed Stribeck friction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmoothSphereHalfSpaceForce {
+    pub name: String,
+    pub geometry: SphereOnHalfSpace,
+    pub stiffness: f64,
+    pub dissipation: f64,
+    pub friction: ContactFriction,
     pub constant_contact_force: f64,
     pub hertz_smoothing: f64,
     pub hunt_crossley_smoothing: f64,
@@ -261,39 +348,174 @@ impl SmoothSphereHalfSpaceForce {
     /// Force on the half-space body at the contact point (ground frame; the sphere body gets
     /// the opposite), and the contact point.
     pub fn contact<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> (Vec3<T>, Vec3<T>) {
-        let centre = mb.point_position(kin, self.sphere_body, &Vec3::cst(self.sphere_location));
-        let hs = kin.pose[self.half_space_body].compose(&Transform::lift(&self.half_space_frame));
-        let normal = Vec3::new(hs.rot.0[0][0], hs.rot.0[1][0], hs.rot.0[2][0]);
-        let indentation = (centre - hs.pos).dot(&normal) + self.radius;
-        let contact = centre + normal.scale(T::cst(self.radius)) - normal.scale(indentation * 0.5);
-        let station = |b: usize| kin.pose[b].inverse().apply(&contact);
-        let v1 = mb.point_velocity(kin, self.sphere_body, &station(self.sphere_body));
-        let v2 = mb.point_velocity(kin, self.half_space_body, &station(self.half_space_body));
-        let v = v1 - v2;
-        let vn = v.dot(&normal);
-        let vt = v - normal.scale(vn);
+        let ContactKinematics { normal, depth: indentation, point, normal_speed: vn, tangential_velocity: vt } = self.geometry.kinematics(mb, kin);
         let cf = self.constant_contact_force;
         let k = 0.5 * self.stiffness.powf(2.0 / 3.0);
-        let fh_pos = ((indentation * indentation + cf).sqrt()).powf(1.5) * ((4.0 / 3.0) * k * (self.radius * k).sqrt());
+        let radius = self.geometry.radius;
+        let fh_pos = ((indentation * indentation + cf).sqrt()).powf(1.5) * ((4.0 / 3.0) * k * (radius * k).sqrt());
         let fh = fh_pos * ((indentation * self.hertz_smoothing).tanh() * 0.5 + 0.5);
         let c = self.dissipation;
         let fhc_pos = fh * (vn * (1.5 * c) + 1.0);
         let fhc = fhc_pos * (((vn + 2.0 / (3.0 * c)) * self.hunt_crossley_smoothing).tanh() * 0.5 + 0.5);
-        let mut force = normal.scale(fhc);
         let vslip = (vt.dot(&vt) + cf).sqrt();
-        let vrel = vslip / self.transition_velocity;
-        let sat = if vrel.re() < 1.0 { vrel } else { T::one() };
-        let mu = self.dynamic_friction;
-        let ff = fhc * (sat * ((vrel * vrel + 1.0).recip() * ((self.static_friction - mu) * 2.0) + mu) + vslip * self.viscous_friction);
-        force = force + vt.scale(ff / vslip);
-        (force, contact)
+        let ff = fhc * self.friction.coefficient(vslip);
+        (normal.scale(fhc) + vt.scale(ff / vslip), point)
     }
     pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
         let (f, p) = self.contact(mb, kin);
+        self.geometry.loads(f, p)
+    }
+}
+
+/// OpenSim `HuntCrossleyForce` on one sphere and one half-space (Simbody's HuntCrossleyForce,
+/// Hunt & Crossley 1975 with Hertz contact): normal force `fH (1 + 3/2 c v_n)` with
+/// `fH = 4/3 k d sqrt(R k d)` for depth `d > 0`, sphere radius `R`, and `k` half of
+/// `stiffness^(2/3)` (both surfaces carry the same parameters), plus [`ContactFriction`]
+/// against the slip. No force when `d <= 0` or the normal force would pull. Not smooth: for
+/// simulations and comparisons; optimisation wants [`SmoothSphereHalfSpaceForce`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct HuntCrossleyForce {
+    pub name: String,
+    pub geometry: SphereOnHalfSpace,
+    pub stiffness: f64,
+    pub dissipation: f64,
+    pub friction: ContactFriction,
+}
+
+impl HuntCrossleyForce {
+    /// Force on the half-space body at the contact point (ground frame; the sphere body gets
+    /// the opposite), and the contact point; `None` out of contact.
+    pub fn contact<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> Option<(Vec3<T>, Vec3<T>)> {
+        let ContactKinematics { normal, depth, point, normal_speed: vn, tangential_velocity: vt } = self.geometry.kinematics(mb, kin);
+        if depth.re() <= 0.0 {
+            return None;
+        }
+        let k = 0.5 * self.stiffness.powf(2.0 / 3.0);
+        let fh = depth * (4.0 / 3.0 * k) * (depth * (self.geometry.radius * k)).sqrt();
+        let f = fh * (vn * (1.5 * self.dissipation) + 1.0);
+        if f.re() <= 0.0 {
+            return None;
+        }
+        let vslip = vt.dot(&vt).sqrt();
+        let friction = if vslip.re() != 0.0 { vt.scale(f * self.friction.coefficient(vslip) / vslip) } else { Vec3::zero() };
+        Some((normal.scale(f) + friction, point))
+    }
+    pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
+        match self.contact(mb, kin) {
+            Some((f, p)) => self.geometry.loads(f, p),
+            None => AppliedForces::none(),
+        }
+    }
+}
+
+/// OpenSim `PathSpring`: tension `stiffness * max(L - resting_length, 0) * (1 + dissipation *
+/// dL/dt)` along its path (shortening it), as generalised forces `-T dL/dq`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathSpring {
+    pub name: String,
+    pub path: GeometryPath,
+    pub resting_length: f64,
+    pub stiffness: f64,
+    pub dissipation: f64,
+}
+
+impl PathSpring {
+    pub fn tension<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, q: &[T], qd: &[T]) -> T {
+        let at = self.path.at(mb, kin, q);
+        let stretch = at.length() - self.resting_length;
+        let stretch = if stretch.re() > 0.0 { stretch } else { T::zero() };
+        stretch * self.stiffness * (at.lengthening_speed(qd) * self.dissipation + 1.0)
+    }
+}
+
+/// OpenSim `PathActuator`: tension `optimal_force * control` along its path.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathActuator {
+    pub name: String,
+    pub path: GeometryPath,
+    pub optimal_force: f64,
+    pub control_range: [f64; 2],
+}
+
+/// Generalised forces `-tension dL/dq` of a path.
+fn path_tension<T: Real>(path: &GeometryPath, mb: &Multibody, kin: &Kinematics<T>, q: &[T], tension: T) -> AppliedForces<T> {
+    let gradient = path.length_gradient(mb, kin, q);
+    AppliedForces { loads: vec![], generalized: path.coordinates_spanned(mb).into_iter().map(|c| (c, -(tension * gradient[c]))).collect() }
+}
+
+/// OpenSim `ExpressionBasedCoordinateForce`: a generalised force on one coordinate given by an
+/// expression of its value `q` and speed `qdot` (see [`Expression`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExpressionCoordinateForce {
+    pub name: String,
+    pub coordinate: usize,
+    /// As written in the file.
+    pub text: String,
+    /// Of the variables `q`, `qdot`.
+    pub expression: Expression,
+}
+
+/// OpenSim `BushingForce` (Simbody's LinearBushing): frame M (on body 2) against frame F (on
+/// body 1), deflections `q` = the body-fixed X-Y-Z angles of M in F and the position of M's
+/// origin in F, their rates `qdot` (angles' rates from M's angular velocity in F; the position's
+/// derivative in F); generalised bushing force `f = -(k q + d qdot)` per component, applied as
+/// the moment `N(q)^T f_rot` on M (N maps M's angular velocity in M to the angles' rates) and
+/// the force `f_trans` (in F) at M's origin, the opposite on body 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BushingForce {
+    pub name: String,
+    /// (body, frame in that body) of F (body 1) and of M (body 2).
+    pub frames: [(usize, Transform<f64>); 2],
+    pub rotational_stiffness: [f64; 3],
+    pub translational_stiffness: [f64; 3],
+    pub rotational_damping: [f64; 3],
+    pub translational_damping: [f64; 3],
+}
+
+impl BushingForce {
+    /// The deflections `q` and their rates (rotations first).
+    pub fn deflection<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> ([T; 6], [T; 6]) {
+        let [(b1, f1), (b2, f2)] = &self.frames;
+        let (b1, b2) = (*b1, *b2);
+        let (xf, xm) = self.frames_in_ground(kin);
+        let r = xf.rot.transpose().mul_mat(&xm.rot).0;
+        let p = xf.rot.transpose().mul_vec(&(xm.pos - xf.pos));
+        // R_FM = Rx(q0) Ry(q1) Rz(q2).
+        let q = [(-r[1][2]).atan2(r[2][2]), r[0][2].asin(), (-r[0][1]).atan2(r[0][0])];
+        let w = xm.rot.transpose().mul_vec(&(kin.omega[b2] - kin.omega[b1]));
+        let (s1, c1, s2, c2) = (q[1].sin(), q[1].cos(), q[2].sin(), q[2].cos());
+        let qd_rot = [(c2 * w.0[0] - s2 * w.0[1]) / c1, s2 * w.0[0] + c2 * w.0[1], w.0[2] - s1 * (c2 * w.0[0] - s2 * w.0[1]) / c1];
+        let v_m = mb.point_velocity(kin, b2, &Vec3::cst(f2.pos.0));
+        let v_f = mb.point_velocity(kin, b1, &Vec3::cst(f1.pos.0));
+        let pd = xf.rot.transpose().mul_vec(&(v_m - v_f - kin.omega[b1].cross(&(xm.pos - xf.pos))));
+        ([q[0], q[1], q[2], p.0[0], p.0[1], p.0[2]], [qd_rot[0], qd_rot[1], qd_rot[2], pd.0[0], pd.0[1], pd.0[2]])
+    }
+
+    pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
+        let (q, qd) = self.deflection(mb, kin);
+        let k: Vec<f64> = self.rotational_stiffness.iter().chain(&self.translational_stiffness).copied().collect();
+        let d: Vec<f64> = self.rotational_damping.iter().chain(&self.translational_damping).copied().collect();
+        let f: Vec<T> = (0..6).map(|i| -(q[i] * k[i] + qd[i] * d[i])).collect();
+        let (s1, c1, s2, c2) = (q[1].sin(), q[1].cos(), q[2].sin(), q[2].cos());
+        // N^T f_rot, N as in `deflection`.
+        let m_m = Vec3::new(
+            c2 / c1 * f[0] + s2 * f[1] - s1 * c2 / c1 * f[2],
+            -s2 / c1 * f[0] + c2 * f[1] + s1 * s2 / c1 * f[2],
+            f[2],
+        );
+        let (xf, xm) = self.frames_in_ground(kin);
+        let moment = xm.rot.mul_vec(&m_m);
+        let force = xf.rot.mul_vec(&Vec3::new(f[3], f[4], f[5]));
         let mut out = AppliedForces::none();
-        out.push_load(self.sphere_body, p, -f, Vec3::zero());
-        out.push_load(self.half_space_body, p, f, Vec3::zero());
+        out.push_load(self.frames[1].0, xm.pos, force, moment);
+        out.push_load(self.frames[0].0, xm.pos, -force, -moment);
         out
+    }
+
+    /// Frames F and M in ground.
+    fn frames_in_ground<T: Real>(&self, kin: &Kinematics<T>) -> (Transform<T>, Transform<T>) {
+        let [(b1, f1), (b2, f2)] = &self.frames;
+        (kin.pose[*b1].compose_const(f1), kin.pose[*b2].compose_const(f2))
     }
 }
 
@@ -307,6 +529,11 @@ pub enum ForceElement {
     PointActuator(PointActuator),
     TorqueActuator(TorqueActuator),
     SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce),
+    HuntCrossleyForce(HuntCrossleyForce),
+    PathSpring(PathSpring),
+    PathActuator(PathActuator),
+    ExpressionBasedCoordinateForce(ExpressionCoordinateForce),
+    BushingForce(BushingForce),
 }
 
 impl ForceElement {
@@ -319,12 +546,17 @@ impl ForceElement {
             ForceElement::PointActuator(f) => &f.name,
             ForceElement::TorqueActuator(f) => &f.name,
             ForceElement::SmoothSphereHalfSpaceForce(f) => &f.name,
+            ForceElement::HuntCrossleyForce(f) => &f.name,
+            ForceElement::PathSpring(f) => &f.name,
+            ForceElement::PathActuator(f) => &f.name,
+            ForceElement::ExpressionBasedCoordinateForce(f) => &f.name,
+            ForceElement::BushingForce(f) => &f.name,
         }
     }
 
     /// True for elements driven by a control (OpenSim actuators other than muscles).
     pub fn is_actuator(&self) -> bool {
-        matches!(self, ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_))
+        matches!(self, ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) | ForceElement::PathActuator(_))
     }
 
     /// The element's effect at time `t` with `control` (ignored by passive elements). `kin`
@@ -363,6 +595,13 @@ impl ForceElement {
                 out
             }
             ForceElement::SmoothSphereHalfSpaceForce(f) => f.apply(mb, kin),
+            ForceElement::HuntCrossleyForce(f) => f.apply(mb, kin),
+            ForceElement::PathSpring(f) => path_tension(&f.path, mb, kin, q, f.tension(mb, kin, q, qd)),
+            ForceElement::PathActuator(a) => path_tension(&a.path, mb, kin, q, control * a.optimal_force),
+            ForceElement::ExpressionBasedCoordinateForce(f) => {
+                AppliedForces { loads: vec![], generalized: vec![(f.coordinate, f.expression.eval(&[q[f.coordinate], qd[f.coordinate]]))] }
+            }
+            ForceElement::BushingForce(f) => f.apply(mb, kin),
         }
     }
 
@@ -374,10 +613,13 @@ impl ForceElement {
             ForceElement::PointToPointSpring(f) => (vec![f.body1, f.body2], vec![]),
             ForceElement::PrescribedForce(f) => (vec![f.body], vec![]),
             ForceElement::CoordinateLimitForce(f) => (vec![], vec![f.coordinate]),
+            ForceElement::ExpressionBasedCoordinateForce(f) => (vec![], vec![f.coordinate]),
+            ForceElement::BushingForce(f) => (vec![f.frames[0].0, f.frames[1].0], vec![]),
             ForceElement::CoordinateActuator(a) => (vec![], vec![a.coordinate]),
             ForceElement::PointActuator(a) => (vec![a.body], vec![]),
             ForceElement::TorqueActuator(a) => (vec![a.body_a, a.body_b], vec![]),
-            ForceElement::SmoothSphereHalfSpaceForce(f) => (vec![f.sphere_body, f.half_space_body], vec![]),
+            ForceElement::SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce { geometry: g, .. }) | ForceElement::HuntCrossleyForce(HuntCrossleyForce { geometry: g, .. }) => (vec![g.sphere_body, g.half_space_body], vec![]),
+            ForceElement::PathSpring(PathSpring { path, .. }) | ForceElement::PathActuator(PathActuator { path, .. }) => (path.points.iter().map(|p| p.body).collect(), vec![]),
         };
         if let Some(b) = bodies.iter().find(|&&b| b >= nb) {
             return Err(format!("force '{}': body index {b} does not exist ({nb} bodies)", self.name()));

@@ -20,9 +20,11 @@ use super::xml::{set_objects, Names, Xml, N};
 use super::Dialect;
 use crate::error::Error;
 use cadence_model::force::{
-    CoordinateActuator, CoordinateLimitForce, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
+    ActuatorActivation, BushingForce, ContactFriction, CoordinateActuator, CoordinateLimitForce, ExpressionCoordinateForce, HuntCrossleyForce, PathActuator, PathSpring,
+    SphereOnHalfSpace, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
     SmoothSphereHalfSpaceForce, TorqueActuator,
 };
+use cadence_model::expression::Expression;
 use cadence_model::activation::{ActivationDynamics, DEFAULT_ACTIVATION_TIME_CONSTANT, DEFAULT_DEACTIVATION_TIME_CONSTANT, DEFAULT_TANH_SMOOTHING};
 use cadence_model::function::Function1;
 use cadence_model::metabolics::Metabolics;
@@ -416,13 +418,39 @@ pub struct Forces {
 
 const MUSCLE_TYPES: [&str; 3] = ["Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFregly2016Muscle"];
 
+/// The other force types [`read_forces`] turns into model forces.
+const FORCE_TYPES: [&str; 13] = [
+    "PointToPointSpring",
+    "PrescribedForce",
+    "CoordinateLimitForce",
+    "CoordinateActuator",
+    "ActivationCoordinateActuator",
+    "PointActuator",
+    "TorqueActuator",
+    "SmoothSphereHalfSpaceForce",
+    "HuntCrossleyForce",
+    "PathSpring",
+    "PathActuator",
+    "ExpressionBasedCoordinateForce",
+    "BushingForce",
+];
+
+/// A muscle or force type the reader reads, wherever the model holds it: in the ForceSet or in
+/// the model's own components.
+pub fn is_read_force(tag: &str) -> bool {
+    MUSCLE_TYPES.contains(&tag) || FORCE_TYPES.contains(&tag)
+}
+
 /// Read the ForceSet (and the ProbeSet).
 pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType], report: &mut Report) -> Result<Forces, Error> {
     let x = ctx.x;
     let mut out = Forces::default();
-    // Muscles and other forces share one namespace (OpenSim's ForceSet).
+    // Muscles and other forces share one namespace (OpenSim's ForceSet). A 4.x model may also
+    // hold forces in its own <components> list (Moco's 2D gait model does): OpenSim applies
+    // them as it applies the ForceSet's.
     let mut names = Names::new("force");
-    for node in Xml::child(ctx.model, "ForceSet").into_iter().flat_map(set_objects) {
+    let in_components = Xml::child(ctx.model, "components").into_iter().flat_map(Xml::elements).filter(|c| is_read_force(c.tag_name().name()));
+    for node in Xml::child(ctx.model, "ForceSet").into_iter().flat_map(set_objects).chain(in_components) {
         let tag = node.tag_name().name();
         let name = x.name(node)?.to_string();
         names.claim(x, node, &name)?;
@@ -479,11 +507,19 @@ pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType],
                     transition: finite_positive(x, node, "transition", Some(0.1))? * w,
                 })
             }
-            "CoordinateActuator" => ForceElement::CoordinateActuator(CoordinateActuator {
+            "CoordinateActuator" | "ActivationCoordinateActuator" => ForceElement::CoordinateActuator(CoordinateActuator {
                 name: name.clone(),
                 coordinate: named_coordinate(ctx, node, "coordinate")?,
                 optimal_force: x.scalar(node, "optimal_force", Some(1.0))?,
                 control_range: control_range(x, node, [f64::NEG_INFINITY, f64::INFINITY])?,
+                // OpenSim's defaults: 0.01 s and 0.5.
+                activation: match tag {
+                    "ActivationCoordinateActuator" => Some(ActuatorActivation {
+                        time_constant: finite_positive(x, node, "activation_time_constant", Some(0.01))?,
+                        default_activation: x.scalar(node, "default_activation", Some(0.5))?,
+                    }),
+                    _ => None,
+                },
             }),
             "PointActuator" => {
                 let body_name = Xml::text(node, "body").filter(|s| !s.is_empty()).ok_or_else(|| x.err(node, "missing <body>"))?;
@@ -518,6 +554,56 @@ pub fn read_forces<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, motion: &[MotionType],
                 })
             }
             "SmoothSphereHalfSpaceForce" => ForceElement::SmoothSphereHalfSpaceForce(smooth_contact(ctx, node, &name, report)?),
+            // OpenSim leaves a PathSpring's resting length, stiffness and dissipation NaN unless
+            // the file gives them, so they are required; a PathActuator's optimal force is 1.
+            "PathSpring" => ForceElement::PathSpring(PathSpring {
+                name: name.clone(),
+                path: read_path(ctx, node, report)?,
+                resting_length: finite_non_negative(x, node, "resting_length", None)?,
+                stiffness: finite_non_negative(x, node, "stiffness", None)?,
+                dissipation: finite_non_negative(x, node, "dissipation", None)?,
+            }),
+            "BushingForce" => {
+                // 4.x: sockets to two frames; 3.x: body names with a location and orientation.
+                let mut frame = |k: u8| -> Result<(usize, Transform<f64>), Error> {
+                    let (b, offset) = ctx.frame(node, &format!("body_{k}"), &format!("socket_frame{k}"), report)?;
+                    let local = Transform::from_xyz(
+                        x.fixed(node, &format!("location_body_{k}"), Some([0.0; 3]))?,
+                        x.fixed(node, &format!("orientation_body_{k}"), Some([0.0; 3]))?,
+                    );
+                    Ok((b, offset.compose(&local)))
+                };
+                let frames = [frame(1)?, frame(2)?];
+                let vec3 = |tag: &str| x.fixed(node, tag, Some([0.0; 3]));
+                ForceElement::BushingForce(BushingForce {
+                    name: name.clone(),
+                    frames,
+                    rotational_stiffness: vec3("rotational_stiffness")?,
+                    translational_stiffness: vec3("translational_stiffness")?,
+                    rotational_damping: vec3("rotational_damping")?,
+                    translational_damping: vec3("translational_damping")?,
+                })
+            }
+            "ExpressionBasedCoordinateForce" => {
+                let coordinate = named_coordinate(ctx, node, "coordinate")?;
+                let e = x.required(node, "expression")?;
+                let text = e.text().unwrap_or("").trim().to_string();
+                let expression = Expression::parse(&text, &["q", "qdot"]).map_err(|m| x.err_in(node, e, format!("{m}: '{text}'")))?;
+                ForceElement::ExpressionBasedCoordinateForce(ExpressionCoordinateForce { name: name.clone(), coordinate, text, expression })
+            }
+            "PathActuator" => ForceElement::PathActuator(PathActuator {
+                name: name.clone(),
+                path: read_path(ctx, node, report)?,
+                optimal_force: x.scalar(node, "optimal_force", Some(1.0))?,
+                control_range: control_range(x, node, [f64::NEG_INFINITY, f64::INFINITY])?,
+            }),
+            "HuntCrossleyForce" => match hunt_crossley(ctx, node, &name, report)? {
+                Ok(f) => ForceElement::HuntCrossleyForce(f),
+                Err(why) => {
+                    report.unsupported.push(Note { element: tag.into(), name: name.clone(), line: x.line(node), note: format!("{why}: it is left out of the model") });
+                    continue;
+                }
+            },
             _ => {
                 report.unsupported.push(Note {
                     element: tag.into(),
@@ -643,9 +729,11 @@ fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &st
     let fmax = finite_positive(x, node, "max_isometric_force", Some(1000.0))?;
     let lopt = finite_positive(x, node, "optimal_fiber_length", Some(0.1))?;
     let lts = finite_positive(x, node, "tendon_slack_length", Some(0.2))?;
-    let alpha = x.scalar(node, "pennation_angle_at_optimal", Some(0.0))?;
+    // Up to Version 20301 (OpenSim 2.3.1) the property was `pennation_angle`.
+    let pennation = ctx.property_name(node, "pennation_angle", "pennation_angle_at_optimal", 20301);
+    let alpha = x.scalar(node, pennation, Some(0.0))?;
     if !(0.0..std::f64::consts::FRAC_PI_2).contains(&alpha) {
-        let c = Xml::child(node, "pennation_angle_at_optimal").expect("a value was read");
+        let c = Xml::child(node, pennation).expect("a value was read");
         return Err(x.err_in(node, c, format!("must be in [0, pi/2), found {alpha}")));
     }
     let params = match tag {
@@ -753,24 +841,38 @@ fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &st
 }
 
 /// A `SmoothSphereHalfSpaceForce` and the `ContactSphere` / `ContactHalfSpace` its sockets name.
+/// The contact geometry element (ContactSphere, ContactHalfSpace, ...) named `name`.
+fn contact_geometry<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, name: &str) -> Option<N<'b, 'i>> {
+    ctx.model.descendants().find(|d| d.is_element() && d.tag_name().name().starts_with("Contact") && d.attribute("name") == Some(name) && d.parent_element().is_some_and(|p| p.tag_name().name() == "objects" || p.tag_name().name() == "components"))
+}
+
+fn sphere_and_half_space<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, sphere: N<'b, 'i>, half: N<'b, 'i>, report: &mut Report) -> Result<SphereOnHalfSpace, Error> {
+    let x = ctx.x;
+    let (sb, so) = ctx.frame(sphere, "body_name", "socket_frame", report)?;
+    let (hb, ho) = ctx.frame(half, "body_name", "socket_frame", report)?;
+    let sloc = x.fixed(sphere, "location", Some([0.0; 3]))?;
+    let hs = Transform::from_xyz(x.fixed(half, "location", Some([0.0; 3]))?, x.fixed(half, "orientation", Some([0.0; 3]))?);
+    Ok(SphereOnHalfSpace {
+        sphere_body: sb,
+        sphere_location: so.apply(&Vec3(sloc)).0,
+        radius: finite_positive(x, sphere, "radius", None)?,
+        half_space_body: hb,
+        half_space_frame: ho.compose(&hs),
+    })
+}
+
 fn smooth_contact<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &str, report: &mut Report) -> Result<SmoothSphereHalfSpaceForce, Error> {
     let x = ctx.x;
     let geometry = |socket: &str, expected: &str| -> Result<N<'b, 'i>, Error> {
         let s = x.required(node, socket)?;
         let path = s.text().unwrap_or("").trim();
         let gname = path.rsplit('/').next().unwrap_or(path);
-        let found = ctx
-            .model
-            .descendants()
-            .find(|d| d.is_element() && d.tag_name().name() == expected && d.attribute("name") == Some(gname));
+        let found = contact_geometry(ctx, gname).filter(|g| g.tag_name().name() == expected);
         found.ok_or_else(|| x.err_in(node, s, format!("no {expected} named '{gname}' in the model")))
     };
     let sphere = geometry("socket_sphere", "ContactSphere")?;
     let half = geometry("socket_half_space", "ContactHalfSpace")?;
-    let (sb, so) = ctx.frame(sphere, "body_name", "socket_frame", report)?;
-    let (hb, ho) = ctx.frame(half, "body_name", "socket_frame", report)?;
-    let sloc = x.fixed(sphere, "location", Some([0.0; 3]))?;
-    let hs = Transform::from_xyz(x.fixed(half, "location", Some([0.0; 3]))?, x.fixed(half, "orientation", Some([0.0; 3]))?);
+    let geometry = sphere_and_half_space(ctx, sphere, half, report)?;
     let dissipation = x.scalar(node, "dissipation", Some(0.0))?;
     if dissipation <= 0.0 {
         let note = "dissipation <= 0: the Hunt-Crossley smoothing divides by it (OpenSim gives non-finite forces)";
@@ -778,20 +880,65 @@ fn smooth_contact<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: 
     }
     Ok(SmoothSphereHalfSpaceForce {
         name: name.to_string(),
-        sphere_body: sb,
-        sphere_location: so.apply(&Vec3(sloc)).0,
-        radius: finite_positive(x, sphere, "radius", None)?,
-        half_space_body: hb,
-        half_space_frame: ho.compose(&hs),
+        geometry,
         stiffness: x.scalar(node, "stiffness", Some(1.0))?,
         dissipation,
-        static_friction: x.scalar(node, "static_friction", Some(0.0))?,
-        dynamic_friction: x.scalar(node, "dynamic_friction", Some(0.0))?,
-        viscous_friction: x.scalar(node, "viscous_friction", Some(0.0))?,
-        transition_velocity: finite_positive(x, node, "transition_velocity", Some(0.01))?,
+        friction: friction(x, node, |tag| x.scalar(node, tag, Some(0.0)))?,
         constant_contact_force: finite_positive(x, node, "constant_contact_force", Some(1e-5))?,
         hertz_smoothing: x.scalar(node, "hertz_smoothing", Some(300.0))?,
         hunt_crossley_smoothing: x.scalar(node, "hunt_crossley_smoothing", Some(50.0))?,
+    })
+}
+
+/// A HuntCrossleyForce whose contact parameters name one ContactSphere and one
+/// ContactHalfSpace: `Ok(None)` (with the reason) for any other combination, which OpenSim
+/// reads but this reader does not represent.
+fn hunt_crossley<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &str, report: &mut Report) -> Result<Result<HuntCrossleyForce, String>, Error> {
+    let x = ctx.x;
+    let set = Xml::elements(node).find(|c| Xml::tag(*c) == "HuntCrossleyForce::ContactParametersSet");
+    let params: Vec<N> = set.into_iter().flat_map(set_objects).collect();
+    let [p] = params.as_slice() else {
+        return Ok(Err(format!("{} contact parameter sets; only one (one sphere on one half-space) is supported", params.len())));
+    };
+    let p = *p;
+    let names: Vec<&str> = Xml::text(p, "geometry").unwrap_or("").split_whitespace().collect();
+    let mut found = vec![];
+    for g in &names {
+        let gname = g.rsplit('/').next().unwrap_or(g);
+        let c = Xml::child(p, "geometry").expect("it has names");
+        found.push(contact_geometry(ctx, gname).ok_or_else(|| x.err_in(p, c, format!("no contact geometry named '{gname}' in the model")))?);
+    }
+    let tags: Vec<&str> = found.iter().map(|g| g.tag_name().name()).collect();
+    let (sphere, half) = match tags.as_slice() {
+        ["ContactSphere", "ContactHalfSpace"] => (found[0], found[1]),
+        ["ContactHalfSpace", "ContactSphere"] => (found[1], found[0]),
+        _ => return Ok(Err(format!("contact between {tags:?}; only one ContactSphere on one ContactHalfSpace is supported"))),
+    };
+    let geometry = sphere_and_half_space(ctx, sphere, half, report)?;
+    let non_negative = |tag: &str| -> Result<f64, Error> {
+        let v = x.scalar(p, tag, Some(0.0))?;
+        match Xml::child(p, tag) {
+            Some(c) if v < 0.0 => Err(x.err_in(p, c, format!("must be >= 0, found {v}"))),
+            _ => Ok(v),
+        }
+    };
+    Ok(Ok(HuntCrossleyForce {
+        name: name.to_string(),
+        geometry,
+        stiffness: non_negative("stiffness")?,
+        dissipation: non_negative("dissipation")?,
+        friction: friction(x, node, non_negative)?,
+    }))
+}
+
+/// The friction coefficients (each read by `coefficient`) and the force's transition
+/// velocity (OpenSim's default 0.01 m/s).
+fn friction(x: &Xml, force: N, coefficient: impl Fn(&str) -> Result<f64, Error>) -> Result<ContactFriction, Error> {
+    Ok(ContactFriction {
+        static_friction: coefficient("static_friction")?,
+        dynamic_friction: coefficient("dynamic_friction")?,
+        viscous_friction: coefficient("viscous_friction")?,
+        transition_velocity: finite_positive(x, force, "transition_velocity", Some(0.01))?,
     })
 }
 
