@@ -1,8 +1,10 @@
 //! `cadence`: run a study file or its sweep (`cadence run`, `cadence sweep`), benchmark the
-//! built-in demo (`cadence bench`) or summarise an OpenSim model (`cadence inspect`). The
-//! studies themselves are `cadence_studies::study`; this binary parses, prints and writes.
+//! built-in demo (`cadence bench`), summarise an OpenSim model (`cadence inspect`) or evaluate
+//! it at a pose (`cadence eval`). The studies themselves are `cadence_studies::study`; this
+//! binary parses, prints and writes.
 
 mod bench;
+mod eval;
 mod inspect;
 mod report;
 mod run;
@@ -24,6 +26,8 @@ Usage:
   cadence bench [--nodes N] [--baseline-nodes N] [--scheme S] [--repeat K] [--max-iter N] [--json]
   cadence bench study <study.toml> [--data DIR] [--nodes N,N,...] [--json]
   cadence inspect <model.osim> [--strict]
+  cadence eval <model.osim> [--pose FILE.sto|default] [--time T] [--activation A]
+               [--wrap geodesic|opensim] [--out FILE.csv]
   cadence help | --help | -h
   cadence --version
 
@@ -59,6 +63,15 @@ Commands:
           bodies, joints, coordinates, muscles, other forces, constraints, probes, and
           what is unsupported, ignored or warned about, with line numbers. --strict
           makes any unsupported element an error (exit 2).
+  eval    Evaluate an OpenSim model at one pose and print a CSV table (or write it to
+          --out): per muscle its length, lengthening speed, moment arms, tendon, fibre,
+          active and passive fibre force at --activation (default 0.5, tendon at
+          equilibrium); per coordinate the inverse-dynamics force and the force of each
+          force element; per body its origin in ground. --pose default (the default):
+          default coordinate values, zero speeds; --pose FILE: a .sto/.mot of
+          coordinates (degrees converted), read at --time (default: its first row;
+          linear between rows). --wrap opensim: OpenSim 4.6's wrapping approximations
+          instead of the geodesic. Columns: docs/eval.md.
 
 Exit codes:
   0  success (the solve converged)
@@ -249,6 +262,17 @@ fn cmd_inspect(args: &[String]) -> ExitCode {
     }
 }
 
+fn cmd_eval(args: &[String]) -> ExitCode {
+    if args.iter().any(|a| a == "-h" || a == "--help") {
+        print!("{USAGE}");
+        return ExitCode::SUCCESS;
+    }
+    match eval::parse(args) {
+        Ok((model, options, out)) => eval::eval(&model, &options, out.as_ref()),
+        Err(e) => usage_error(&e),
+    }
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = std::panic::catch_unwind(|| match args.first().map(|s| s.as_str()) {
@@ -268,7 +292,8 @@ fn main() -> ExitCode {
         Some("sweep") => cmd_run(&args[1..], true),
         Some("bench") => cmd_bench(&args[1..]),
         Some("inspect") => cmd_inspect(&args[1..]),
-        Some(other) => usage_error(&format!("unknown command `{other}` (expected `run`, `bench` or `inspect`)")),
+        Some("eval") => cmd_eval(&args[1..]),
+        Some(other) => usage_error(&format!("unknown command `{other}` (expected `run`, `sweep`, `bench`, `inspect` or `eval`)")),
     });
     match result {
         Ok(code) => code,

@@ -1,41 +1,11 @@
 //! `cadence inspect`: summaries of the shared OpenSim models, and exit code 2 with a message
 //! naming the file (and line) for files that cannot be read.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+#[macro_use]
+mod common;
 
-fn cadence(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cadence")).args(args).output().expect("run cadence")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
-}
-
-/// `shared/data`, found by walking up from the crate folder.
-fn shared_data() -> Option<PathBuf> {
-    let mut dir: Option<&Path> = Some(Path::new(env!("CARGO_MANIFEST_DIR")));
-    while let Some(d) = dir {
-        let p = d.join("shared").join("data");
-        if p.is_dir() {
-            return Some(p);
-        }
-        dir = d.parent();
-    }
-    None
-}
-
-macro_rules! data_or_skip {
-    () => {
-        match shared_data() {
-            Some(d) => d,
-            None => {
-                println!("skipped: ../shared/data not found");
-                return;
-            }
-        }
-    };
-}
+use common::{cadence, shared_data, text};
+use std::path::PathBuf;
 
 fn temp_file(name: &str, contents: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("cadence-inspect-test-{}", std::process::id()));

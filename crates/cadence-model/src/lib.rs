@@ -4,6 +4,7 @@
 pub mod activation;
 pub mod constraint;
 pub mod crank;
+pub mod evaluate;
 pub mod force;
 pub mod function;
 pub mod integrate;

@@ -1,10 +1,12 @@
 //! Reading OpenSim files into Cadence: models (`.osim`, OpenSim 3.x and 4.x) and data
-//! (`.sto`/`.mot` storage tables, `.trc` marker trajectories).
+//! (`.sto`/`.mot` storage tables, `.trc` marker trajectories); a model evaluated at a pose
+//! (`eval`, behind `cadence eval`).
 //!
 //! Every reader returns [`Error`] values that name the file, and where known the line and the
 //! element; none panics on bad input.
 
 pub mod error;
+pub mod eval;
 pub mod osim;
 pub mod storage;
 pub mod trc;

@@ -1,0 +1,199 @@
+//! `cadence_osim::eval::evaluate_osim` at the default pose against OpenSim 4.6
+//! (tools/reference/osim_eval_reference.py, fixtures `<model>_eval.csv`): body origins, muscle
+//! path lengths and moment arms, muscle forces at equilibrium, inverse dynamics at zero
+//! acceleration and each force element's generalised force.
+//!
+//! Tolerances (issue 11): lengths within 1e-6 m and moment arms within 1e-4 m where OpenSim's
+//! path does not wrap; body origins within 1e-10 m; muscle forces within 1e-5 relative to
+//! max(|F|, 1 N), as in osim_muscles.rs; inverse dynamics within 1e-8 relative to max(|tau|, 1).
+//! Wrapped paths are evaluated in OpenSim wrap mode and held to the bounds measured for them
+//! (`WrapBounds`): OpenSim's moment arm there is `computeMomentArm`, which is not the derivative
+//! of its own length (see osim_muscles.rs), and Cadence's is.
+
+mod common;
+
+use cadence_model::wrap::WrapAlgorithm;
+use cadence_osim::eval::{evaluate_osim, Element, EvalOptions, ModelEvaluation, Pose};
+use cadence_osim::ReadOptions;
+use common::{read_fixture, Sample};
+use std::collections::BTreeSet;
+
+/// Largest errors found, per quantity.
+#[derive(Default, Debug)]
+struct Errors {
+    length: f64,
+    moment_arm: f64,
+    wrapped_length: f64,
+    wrapped_moment_arm: f64,
+    muscle_force: f64,
+    wrapped_muscle_force: f64,
+    wrapped_force_element: f64,
+    body: f64,
+    inverse_dynamics: f64,
+    force_element: f64,
+}
+
+/// Bounds for muscles whose OpenSim path wraps at the default pose: lengths, moment arms,
+/// muscle forces and their generalised forces (relative).
+struct WrapBounds {
+    length: f64,
+    moment_arm: f64,
+    force: f64,
+    generalized: f64,
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1.0)
+}
+
+fn get(s: &Sample, q: &str, n: &str) -> f64 {
+    *s.scalar.get(&(q.to_string(), n.to_string())).unwrap_or_else(|| panic!("fixture: no {q} for '{n}'"))
+}
+
+/// With `forces` false only the coordinates, body origins and inverse dynamics are compared
+/// (for a model whose forces the reader does not read yet).
+fn compare(stem: &str, rel_path: &str, forces: bool) -> Option<(ModelEvaluation, Errors)> {
+    let path = common::shared_data()?.join(rel_path);
+    let fixture = read_fixture(&common::fixtures().join(format!("{stem}_eval.csv")));
+    let s = &fixture[0];
+    let options = EvalOptions {
+        pose: Pose::Default,
+        time: None,
+        activation: get(s, "activation", ""),
+        read: ReadOptions { round_like_opensim4_upgrade: true, wrap_algorithm: WrapAlgorithm::OpenSim, ..Default::default() },
+    };
+    let ev = evaluate_osim(&path, &options).unwrap_or_else(|e| panic!("{stem}: {e}"));
+    let names = &ev.model.coordinate_names;
+    let mut err = Errors::default();
+    let v = |element, name: &str, quantity, about: &str| {
+        ev.value(element, name, quantity, about).unwrap_or_else(|| panic!("{stem}: no {quantity} of {name} {about} in the evaluation"))
+    };
+    let fixture_coords: BTreeSet<&String> = s.scalar.keys().filter(|(q, _)| q == "q").map(|(_, n)| n).collect();
+    assert_eq!(fixture_coords, names.iter().collect(), "{stem}: coordinates differ from OpenSim's");
+    for n in names {
+        assert!((v(Element::Coordinate, n, "value", "") - get(s, "q", n)).abs() < 1e-15, "{stem}: default value of {n}");
+    }
+    let fixture_muscles: BTreeSet<&String> = s.scalar.keys().filter(|(q, _)| q == "length").map(|(_, n)| n).collect();
+    let our_muscles: BTreeSet<&String> = ev.evaluation.muscles.iter().map(|m| &m.name).collect();
+    if forces {
+        assert_eq!(our_muscles, fixture_muscles, "{stem}: muscles differ from OpenSim's");
+    }
+    let mut wrapped = BTreeSet::new();
+    for m in &ev.evaluation.muscles {
+        let n = m.name.as_str();
+        let w = get(s, "wrapped", n) != 0.0;
+        if w {
+            wrapped.insert(n.to_string());
+        }
+        let e_len = (m.length - get(s, "length", n)).abs();
+        assert_eq!(m.lengthening_speed, 0.0, "{stem}: {n} lengthens at zero speeds");
+        assert_eq!(get(s, "speed", n), 0.0);
+        // Moment arms about every coordinate either side reports.
+        let mut e_ma: f64 = 0.0;
+        for c in names {
+            let theirs = s.indexed.get(&("ma".into(), n.into(), c.clone())).copied().unwrap_or(0.0);
+            let ours = ev.value(Element::Muscle, n, "moment_arm", c).unwrap_or(0.0);
+            // OpenSim's computeMomentArm gives round-off (1e-18) about coordinates a path does
+            // not span.
+            if theirs.abs() > 1e-12 {
+                assert!(ev.value(Element::Muscle, n, "moment_arm", c).is_some(), "{stem}: {n} spans {c} in OpenSim, not in Cadence");
+            }
+            e_ma = e_ma.max((ours - theirs).abs());
+        }
+        let mut e_f: f64 = 0.0;
+        for q in ["tendon_force", "fiber_force", "active_fiber_force", "passive_fiber_force"] {
+            e_f = e_f.max(rel(v(Element::Muscle, n, q, ""), get(s, q, n)));
+        }
+        println!("{stem}: {n:<12} wrapped {} length {:.4e} m  moment arm {e_ma:.2e}  forces {e_f:.2e} (tendon force {:.6} N, OpenSim {:.6} N)", w as u8, e_len, m.output.tendon_force, get(s, "tendon_force", n));
+        if w {
+            err.wrapped_length = err.wrapped_length.max(e_len);
+            err.wrapped_moment_arm = err.wrapped_moment_arm.max(e_ma);
+            err.wrapped_muscle_force = err.wrapped_muscle_force.max(e_f);
+        } else {
+            err.length = err.length.max(e_len);
+            err.moment_arm = err.moment_arm.max(e_ma);
+            err.muscle_force = err.muscle_force.max(e_f);
+        }
+    }
+    for (b, body) in ev.model.multibody.bodies.iter().enumerate() {
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            let theirs = *s.indexed.get(&("pos".into(), body.name.clone(), i.to_string())).unwrap_or_else(|| panic!("{stem}: no body {} in the fixture", body.name));
+            let ours = v(Element::Body, &body.name, "position", axis);
+            assert_eq!(ours, ev.evaluation.body_positions[b][i]);
+            err.body = err.body.max((ours - theirs).abs());
+        }
+    }
+    // Force elements: every one OpenSim reports must be ours too, and the same on every coordinate.
+    let fixture_forces: BTreeSet<&String> = s.indexed.keys().filter(|(q, _, _)| q == "tau_force").map(|(_, n, _)| n).collect();
+    for f in fixture_forces.iter().filter(|_| forces) {
+        assert!(ev.evaluation.forces.iter().any(|g| &&g.name == f), "{stem}: force '{f}' has a generalised force in OpenSim, not in Cadence");
+    }
+    for c in names {
+        err.inverse_dynamics = err.inverse_dynamics.max(rel(v(Element::Coordinate, c, "inverse_dynamics", ""), get(s, "tau_id", c)));
+        for f in ev.evaluation.forces.iter().filter(|_| forces) {
+            let theirs = s.indexed.get(&("tau_force".into(), f.name.clone(), c.clone())).copied().unwrap_or(0.0);
+            let e = rel(v(Element::Coordinate, c, "force", &f.name), theirs);
+            if wrapped.contains(&f.name) {
+                err.wrapped_force_element = err.wrapped_force_element.max(e);
+            } else {
+                err.force_element = err.force_element.max(e);
+            }
+        }
+    }
+    println!("{stem}: {err:?}");
+    Some((ev, err))
+}
+
+fn check(stem: &str, rel_path: &str, wrap: WrapBounds) {
+    let Some((ev, e)) = compare(stem, rel_path, true) else { return };
+    assert!(!ev.evaluation.muscles.is_empty(), "{stem}: no muscles evaluated");
+    assert!(e.length <= 1e-6, "{stem}: length error {:e} m", e.length);
+    assert!(e.moment_arm <= 1e-4, "{stem}: moment arm error {:e} m", e.moment_arm);
+    assert!(e.body <= 1e-10, "{stem}: body origin error {:e} m", e.body);
+    assert!(e.muscle_force <= 1e-5, "{stem}: muscle force error {:e}", e.muscle_force);
+    assert!(e.inverse_dynamics <= 1e-8, "{stem}: inverse dynamics error {:e}", e.inverse_dynamics);
+    assert!(e.force_element <= 1e-5, "{stem}: force element error {:e}", e.force_element);
+    assert!(e.wrapped_length <= wrap.length, "{stem}: wrapped length error {:e} m", e.wrapped_length);
+    assert!(e.wrapped_moment_arm <= wrap.moment_arm, "{stem}: wrapped moment arm error {:e} m", e.wrapped_moment_arm);
+    assert!(e.wrapped_muscle_force <= wrap.force, "{stem}: wrapped muscle force error {:e}", e.wrapped_muscle_force);
+    assert!(e.wrapped_force_element <= wrap.generalized, "{stem}: wrapped muscle generalised force error {:e}", e.wrapped_force_element);
+}
+
+const NO_WRAP: WrapBounds = WrapBounds { length: 0.0, moment_arm: 0.0, force: 0.0, generalized: 0.0 };
+
+/// BIClong and BRA wrap at the default pose. Measured: lengths within 2.2e-9 m, muscle forces
+/// within 1.5e-7 relative; moment arms differ by up to 2.6e-4 m (BIClong) and their generalised
+/// forces by 1.2e-2 relative, because OpenSim's `computeMomentArm` on a wrapped path is not
+/// the derivative of its length and Cadence's moment arm is.
+#[test]
+fn arm26_eval_matches_opensim() {
+    check("arm26", "opensim-models/arm26.osim", WrapBounds { length: 1e-8, moment_arm: 5e-4, force: 1e-6, generalized: 2e-2 });
+}
+
+#[test]
+fn leg6dof9musc_eval_matches_opensim() {
+    check("leg6dof9musc", "opensim-models/leg6dof9musc.osim", NO_WRAP);
+}
+
+#[test]
+fn gait10dof18musc_eval_matches_opensim() {
+    check("gait10dof18musc", "opensim-models/gait10dof18musc.osim", NO_WRAP);
+}
+
+/// 2D_gait keeps its 18 muscles and 4 contact forces in the model's `<components>`, not in a
+/// ForceSet; the reader does not read those yet (`cadence inspect` lists them as ignored), so
+/// Cadence evaluates the model without them.
+#[test]
+#[ignore = "the .osim reader does not read forces in the model's <components> yet (issue 11, deliverable 1)"]
+fn gait2d_eval_matches_opensim() {
+    check("2D_gait", "moco-examples/example2DWalking/2D_gait.osim", NO_WRAP);
+}
+
+/// What the reader does read of 2D_gait: coordinates, body origins and inverse dynamics.
+#[test]
+fn gait2d_bodies_and_inverse_dynamics_match_opensim() {
+    let Some((ev, e)) = compare("2D_gait", "moco-examples/example2DWalking/2D_gait.osim", false) else { return };
+    assert_eq!(ev.evaluation.body_positions.len(), 13, "2D_gait: ground and 12 bodies");
+    assert!(e.body <= 1e-10, "2D_gait: body origin error {:e} m", e.body);
+    assert!(e.inverse_dynamics <= 1e-8, "2D_gait: inverse dynamics error {:e}", e.inverse_dynamics);
+}

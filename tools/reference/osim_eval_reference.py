@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""OpenSim 4.6 reference values for `cadence eval` at the default pose
+(crates/cadence-osim/tests/osim_eval.rs and crates/cadence-cli/tests/eval.rs).
+
+For each model below, with its ConstraintSet, ControllerSet and ProbeSet removed (as in the other
+osim_*_reference.py scripts: moment arms are then plain partial derivatives, and the eval command
+does not enforce constraints either), the default state is taken: every coordinate at its default
+value, every speed 0, time 0. Every muscle's activation is set to ACTIVATION and
+Model::equilibrateMuscles is called. Forces and muscles are looked up among all the model's
+components (2D_gait keeps its muscles and contact forces in <components>, not in its ForceSet). Written to crates/cadence-osim/tests/fixtures/<stem>_eval.csv
+(columns sample,quantity,name,index,value; one sample, 0):
+
+  activation       the activation used (name empty)
+  q                coordinate default values (name = coordinate)
+  pos              every body's origin in ground (name = body, index = 0..2)
+  length, speed    GeometryPath length and lengthening speed (name = muscle)
+  wrapped          1 if OpenSim's current path holds wrap tangent points, else 0
+  ma               GeometryPath::computeMomentArm (name = muscle, index = coordinate), for every
+                   coordinate whose moment arm is not zero
+  tendon_force, fiber_force, active_fiber_force, passive_fiber_force
+                   per muscle after equilibrateMuscles and realizeAcceleration
+  tau_id           inverse dynamics at zero accelerations with every force off (gravity only):
+                   InverseDynamicsSolver::solve, per coordinate
+  tau_force        the generalised force of each force element (name = force, index =
+                   coordinate): tau_id with every force off minus tau_id with only that force on
+                   (muscles at their equilibrium state), where not zero
+
+Every joint of these models has u = qdot (checked), so mobility forces are generalised forces.
+
+Run from the repository root:  python3 tools/reference/osim_eval_reference.py [stem ...]
+"""
+
+import os
+import sys
+
+import opensim as osim
+
+from osim_fixture import SHARED, SHARED_MODELS, FIXTURES, coordinates, load, run, write_fixture
+
+ACTIVATION = 0.5
+_shared = dict(SHARED_MODELS)
+MODELS = [
+    ("arm26", _shared["arm26"]),
+    ("leg6dof9musc", _shared["leg6dof9musc"]),
+    ("gait10dof18musc", _shared["gait10dof18musc"]),
+    ("2D_gait", os.path.join(SHARED, "moco-examples", "example2DWalking", "2D_gait.osim")),
+]
+
+
+def vec(v):
+    return [v.get(i) for i in range(v.size())]
+
+
+def u_slots(state, coords):
+    """Index of each coordinate's speed in state.getU(); checks that qdot = u for it."""
+    out = []
+    for c in coords:
+        state.setU(osim.Vector(state.getNU(), 0.0))
+        c.setSpeedValue(state, 0.123456789)
+        hits = [i for i, x in enumerate(vec(state.getU())) if abs(x - 0.123456789) < 1e-12]
+        if len(hits) != 1:
+            sys.exit(f"cannot locate the speed slot of coordinate {c.getName()}")
+        out.append(hits[0])
+    state.setU(osim.Vector(state.getNU(), 0.0))
+    return out
+
+
+def inverse_dynamics(model, state, ui):
+    tau = vec(osim.InverseDynamicsSolver(model).solve(state, osim.Vector(state.getNU(), 0.0)))
+    return [tau[i] for i in ui]
+
+
+def reference(stem, path):
+    model, state = load(path)
+    coords = coordinates(model)
+    names = [c.getName() for c in coords]
+    ui = u_slots(state, coords)
+    if sorted(ui) != list(range(state.getNU())):
+        sys.exit(f"{stem}: coordinates do not cover every mobility")
+    state = model.initializeState()
+    # Every force of the model, in the ForceSet or (2D_gait) among the model's components.
+    force_list = [f for f in (osim.Force.safeDownCast(c) for c in model.getComponentsList()) if f is not None]
+    muscles = [m for m in (osim.Muscle.safeDownCast(f) for f in force_list) if m is not None]
+    for m in muscles:
+        m.setActivation(state, ACTIVATION)
+    model.equilibrateMuscles(state)
+    model.realizeAcceleration(state)
+    rows = [(0, "activation", "", "", ACTIVATION)]
+    for c in coords:
+        rows.append((0, "q", c.getName(), "", c.getValue(state)))
+    bodies = [model.getGround()] + [model.getBodySet().get(i) for i in range(model.getBodySet().getSize())]
+    for b in bodies:
+        p = b.getPositionInGround(state)
+        for i in range(3):
+            rows.append((0, "pos", b.getName(), str(i), p.get(i)))
+    for m in muscles:
+        gp = m.getGeometryPath()
+        cur = gp.getCurrentPath(state)
+        wrapped = any(osim.PathWrapPoint.safeDownCast(cur.get(j)) is not None for j in range(cur.getSize()))
+        rows.append((0, "length", m.getName(), "", gp.getLength(state)))
+        rows.append((0, "speed", m.getName(), "", gp.getLengtheningSpeed(state)))
+        rows.append((0, "wrapped", m.getName(), "", 1.0 if wrapped else 0.0))
+        for c in coords:
+            ma = gp.computeMomentArm(state, c)
+            if ma != 0.0:
+                rows.append((0, "ma", m.getName(), c.getName(), ma))
+        rows.append((0, "tendon_force", m.getName(), "", m.getTendonForce(state)))
+        rows.append((0, "fiber_force", m.getName(), "", m.getFiberForce(state)))
+        rows.append((0, "active_fiber_force", m.getName(), "", m.getActiveFiberForce(state)))
+        rows.append((0, "passive_fiber_force", m.getName(), "", m.getPassiveFiberForce(state)))
+    for f in force_list:
+        f.setAppliesForce(state, False)
+    model.realizeAcceleration(state)
+    tau_none = inverse_dynamics(model, state, ui)
+    for n, v in zip(names, tau_none):
+        rows.append((0, "tau_id", n, "", v))
+    for f in force_list:
+        f.setAppliesForce(state, True)
+        model.realizeAcceleration(state)
+        tau_f = inverse_dynamics(model, state, ui)
+        f.setAppliesForce(state, False)
+        for n, a, b in zip(names, tau_none, tau_f):
+            if a - b != 0.0:
+                rows.append((0, "tau_force", f.getName(), n, a - b))
+    out = os.path.join(FIXTURES, f"{stem}_eval.csv")
+    write_fixture(out, rows)
+    print(f"{out}: {len(rows)} values")
+
+
+if __name__ == "__main__":
+    run(MODELS, reference)
