@@ -1,16 +1,17 @@
 #!/usr/bin/env python3
-"""OpenSim 4.6 reference values for `cadence eval` at the default pose
+"""OpenSim 4.6 reference values for `cadence eval` at the default pose and one motion-file pose
 (crates/cadence-osim/tests/osim_eval.rs and crates/cadence-cli/tests/eval.rs).
 
 For each model below, with its ConstraintSet, ControllerSet and ProbeSet removed (as in the other
 osim_*_reference.py scripts: moment arms are then plain partial derivatives, and the eval command
-does not enforce constraints either), the default state is taken: every coordinate at its default
-value, every speed 0, time 0. Every muscle's activation is set to ACTIVATION and
+does not enforce constraints either), sample 0 is the default state: every coordinate at its default
+value, every speed 0, time 0; gait10dof18musc has a sample 1, the coordinates of one row of
+subject01_walk_IK.mot (t = 0.8 s, converted from degrees by OpenSim), speeds 0. Every muscle's activation is set to ACTIVATION and
 Model::equilibrateMuscles is called. Forces and muscles are looked up among all the model's
 components (2D_gait keeps its muscles and contact forces in <components>, not in its ForceSet). Written to crates/cadence-osim/tests/fixtures/<stem>_eval.csv
-(columns sample,quantity,name,index,value; one sample, 0):
+(columns sample,quantity,name,index,value):
 
-  activation       the activation used (name empty)
+  time, activation the state's time and the activation used (name empty)
   q                coordinate default values (name = coordinate)
   pos              every body's origin in ground (name = body, index = 0..2)
   length, speed    GeometryPath length and lengthening speed (name = muscle)
@@ -39,11 +40,13 @@ from osim_fixture import SHARED, SHARED_MODELS, FIXTURES, coordinates, load, run
 
 ACTIVATION = 0.5
 _shared = dict(SHARED_MODELS)
+WALK_IK = os.path.join(SHARED, "opensim-models", "subject01_walk_IK.mot")
+# (fixture stem, model path, [(motion file, time of one of its rows)] for samples 1, 2, ...)
 MODELS = [
-    ("arm26", _shared["arm26"]),
-    ("leg6dof9musc", _shared["leg6dof9musc"]),
-    ("gait10dof18musc", _shared["gait10dof18musc"]),
-    ("2D_gait", os.path.join(SHARED, "moco-examples", "example2DWalking", "2D_gait.osim")),
+    ("arm26", _shared["arm26"], []),
+    ("leg6dof9musc", _shared["leg6dof9musc"], []),
+    ("gait10dof18musc", _shared["gait10dof18musc"], [(WALK_IK, 0.8)]),
+    ("2D_gait", os.path.join(SHARED, "moco-examples", "example2DWalking", "2D_gait.osim"), []),
 ]
 
 
@@ -70,50 +73,61 @@ def inverse_dynamics(model, state, ui):
     return [tau[i] for i in ui]
 
 
-def reference(stem, path):
-    model, state = load(path)
-    coords = coordinates(model)
-    names = [c.getName() for c in coords]
-    ui = u_slots(state, coords)
-    if sorted(ui) != list(range(state.getNU())):
-        sys.exit(f"{stem}: coordinates do not cover every mobility")
-    state = model.initializeState()
-    # Every force of the model, in the ForceSet or (2D_gait) among the model's components.
-    force_list = [f for f in (osim.Force.safeDownCast(c) for c in model.getComponentsList()) if f is not None]
-    muscles = [m for m in (osim.Muscle.safeDownCast(f) for f in force_list) if m is not None]
+def pose_from_motion(model, coords, motion, time):
+    """Coordinate values of the motion file's row at `time` (an exact row time), converted to
+    radians by OpenSim (SimbodyEngine::convertDegreesToRadians)."""
+    sto = osim.Storage(motion)
+    model.getSimbodyEngine().convertDegreesToRadians(sto)
+    arr = sto.getColumnLabels()
+    labels = [arr.get(i) for i in range(arr.getSize())]
+    for i in range(sto.getSize()):
+        sv = sto.getStateVector(i)
+        if abs(sv.getTime() - time) < 1e-9:
+            data = sv.getData()
+            return [data.get(labels.index(c.getName()) - 1) for c in coords]
+    sys.exit(f"{motion}: no row at time {time}")
+
+
+def sample(model, state, coords, names, ui, force_list, muscles, k, t, q):
+    """The rows of sample k: the model at time t and coordinates q (None: defaults), speeds 0."""
+    for c, v in zip(coords, q):
+        c.setValue(state, float(v), False)
+    state.setTime(t)
     for m in muscles:
         m.setActivation(state, ACTIVATION)
+    for f in force_list:
+        f.setAppliesForce(state, True)
     model.equilibrateMuscles(state)
     model.realizeAcceleration(state)
-    rows = [(0, "activation", "", "", ACTIVATION)]
+    rows = [(k, "time", "", "", t), (k, "activation", "", "", ACTIVATION)]
     for c in coords:
-        rows.append((0, "q", c.getName(), "", c.getValue(state)))
+        rows.append((k, "q", c.getName(), "", c.getValue(state)))
     bodies = [model.getGround()] + [model.getBodySet().get(i) for i in range(model.getBodySet().getSize())]
     for b in bodies:
         p = b.getPositionInGround(state)
         for i in range(3):
-            rows.append((0, "pos", b.getName(), str(i), p.get(i)))
+            rows.append((k, "pos", b.getName(), str(i), p.get(i)))
     for m in muscles:
         gp = m.getGeometryPath()
         cur = gp.getCurrentPath(state)
         wrapped = any(osim.PathWrapPoint.safeDownCast(cur.get(j)) is not None for j in range(cur.getSize()))
-        rows.append((0, "length", m.getName(), "", gp.getLength(state)))
-        rows.append((0, "speed", m.getName(), "", gp.getLengtheningSpeed(state)))
-        rows.append((0, "wrapped", m.getName(), "", 1.0 if wrapped else 0.0))
+        rows.append((k, "length", m.getName(), "", gp.getLength(state)))
+        rows.append((k, "speed", m.getName(), "", gp.getLengtheningSpeed(state)))
+        rows.append((k, "wrapped", m.getName(), "", 1.0 if wrapped else 0.0))
         for c in coords:
             ma = gp.computeMomentArm(state, c)
             if ma != 0.0:
-                rows.append((0, "ma", m.getName(), c.getName(), ma))
-        rows.append((0, "tendon_force", m.getName(), "", m.getTendonForce(state)))
-        rows.append((0, "fiber_force", m.getName(), "", m.getFiberForce(state)))
-        rows.append((0, "active_fiber_force", m.getName(), "", m.getActiveFiberForce(state)))
-        rows.append((0, "passive_fiber_force", m.getName(), "", m.getPassiveFiberForce(state)))
+                rows.append((k, "ma", m.getName(), c.getName(), ma))
+        rows.append((k, "tendon_force", m.getName(), "", m.getTendonForce(state)))
+        rows.append((k, "fiber_force", m.getName(), "", m.getFiberForce(state)))
+        rows.append((k, "active_fiber_force", m.getName(), "", m.getActiveFiberForce(state)))
+        rows.append((k, "passive_fiber_force", m.getName(), "", m.getPassiveFiberForce(state)))
     for f in force_list:
         f.setAppliesForce(state, False)
     model.realizeAcceleration(state)
     tau_none = inverse_dynamics(model, state, ui)
     for n, v in zip(names, tau_none):
-        rows.append((0, "tau_id", n, "", v))
+        rows.append((k, "tau_id", n, "", v))
     for f in force_list:
         f.setAppliesForce(state, True)
         model.realizeAcceleration(state)
@@ -121,7 +135,25 @@ def reference(stem, path):
         f.setAppliesForce(state, False)
         for n, a, b in zip(names, tau_none, tau_f):
             if a - b != 0.0:
-                rows.append((0, "tau_force", f.getName(), n, a - b))
+                rows.append((k, "tau_force", f.getName(), n, a - b))
+    return rows
+
+
+def reference(stem, path, poses):
+    model, state = load(path)
+    coords = coordinates(model)
+    names = [c.getName() for c in coords]
+    ui = u_slots(state, coords)
+    if sorted(ui) != list(range(state.getNU())):
+        sys.exit(f"{stem}: coordinates do not cover every mobility")
+    # Every force of the model, in the ForceSet or (2D_gait) among the model's components.
+    force_list = [f for f in (osim.Force.safeDownCast(c) for c in model.getComponentsList()) if f is not None]
+    muscles = [m for m in (osim.Muscle.safeDownCast(f) for f in force_list) if m is not None]
+    state = model.initializeState()
+    rows = sample(model, state, coords, names, ui, force_list, muscles, 0, 0.0, [c.getDefaultValue() for c in coords])
+    for k, (motion, t) in enumerate(poses, start=1):
+        state = model.initializeState()
+        rows += sample(model, state, coords, names, ui, force_list, muscles, k, t, pose_from_motion(model, coords, motion, t))
     out = os.path.join(FIXTURES, f"{stem}_eval.csv")
     write_fixture(out, rows)
     print(f"{out}: {len(rows)} values")

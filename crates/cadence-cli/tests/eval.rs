@@ -27,13 +27,14 @@ fn key(e: &str, n: &str, q: &str, a: &str) -> (String, String, String, String) {
     (e.into(), n.into(), q.into(), a.into())
 }
 
-/// OpenSim's values for gait10dof18musc at the default pose, activation 0.5, keyed
-/// (quantity, name, index).
+/// OpenSim's values for gait10dof18musc at the default pose (the fixture's sample 0), activation
+/// 0.5, keyed (quantity, name, index).
 fn fixture() -> HashMap<(String, String, String), f64> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cadence-osim/tests/fixtures/gait10dof18musc_eval.csv");
     let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     text.lines()
         .skip(1)
+        .filter(|l| l.starts_with("0,"))
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
             ((f[1].to_string(), f[2].to_string(), f[3].to_string()), f[4].parse::<f64>().unwrap())

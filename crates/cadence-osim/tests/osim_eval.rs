@@ -50,19 +50,29 @@ fn get(s: &Sample, q: &str, n: &str) -> f64 {
     *s.scalar.get(&(q.to_string(), n.to_string())).unwrap_or_else(|| panic!("fixture: no {q} for '{n}'"))
 }
 
+/// Which sample of the fixture, and the pose that gives it: `None` for the default pose (sample
+/// 0), else (sample, motion file under shared/data, time).
+type PoseSample<'a> = Option<(usize, &'a str, f64)>;
+
 /// With `forces` false only the coordinates, body origins and inverse dynamics are compared
 /// (for a model whose forces the reader does not read yet).
-fn compare(stem: &str, rel_path: &str, forces: bool) -> Option<(ModelEvaluation, Errors)> {
-    let path = common::shared_data()?.join(rel_path);
+fn compare(stem: &str, rel_path: &str, forces: bool, pose: PoseSample) -> Option<(ModelEvaluation, Errors)> {
+    let data = common::shared_data()?;
+    let path = data.join(rel_path);
     let fixture = read_fixture(&common::fixtures().join(format!("{stem}_eval.csv")));
-    let s = &fixture[0];
+    let (k, pose, time) = match pose {
+        None => (0, Pose::Default, None),
+        Some((k, motion, t)) => (k, Pose::File(data.join(motion)), Some(t)),
+    };
+    let s = &fixture[k];
     let options = EvalOptions {
-        pose: Pose::Default,
-        time: None,
+        pose,
+        time,
         activation: get(s, "activation", ""),
         read: ReadOptions { round_like_opensim4_upgrade: true, wrap_algorithm: WrapAlgorithm::OpenSim, ..Default::default() },
     };
     let ev = evaluate_osim(&path, &options).unwrap_or_else(|e| panic!("{stem}: {e}"));
+    assert_eq!(ev.evaluation.time, get(s, "time", ""), "{stem} sample {k}: time");
     let names = &ev.model.coordinate_names;
     let mut err = Errors::default();
     let v = |element, name: &str, quantity, about: &str| {
@@ -71,7 +81,7 @@ fn compare(stem: &str, rel_path: &str, forces: bool) -> Option<(ModelEvaluation,
     let fixture_coords: BTreeSet<&String> = s.scalar.keys().filter(|(q, _)| q == "q").map(|(_, n)| n).collect();
     assert_eq!(fixture_coords, names.iter().collect(), "{stem}: coordinates differ from OpenSim's");
     for n in names {
-        assert!((v(Element::Coordinate, n, "value", "") - get(s, "q", n)).abs() < 1e-15, "{stem}: default value of {n}");
+        assert!((v(Element::Coordinate, n, "value", "") - get(s, "q", n)).abs() < 1e-15, "{stem} sample {k}: value of {n}");
     }
     let fixture_muscles: BTreeSet<&String> = s.scalar.keys().filter(|(q, _)| q == "length").map(|(_, n)| n).collect();
     let our_muscles: BTreeSet<&String> = ev.evaluation.muscles.iter().map(|m| &m.name).collect();
@@ -145,7 +155,11 @@ fn compare(stem: &str, rel_path: &str, forces: bool) -> Option<(ModelEvaluation,
 }
 
 fn check(stem: &str, rel_path: &str, wrap: WrapBounds) {
-    let Some((ev, e)) = compare(stem, rel_path, true) else { return };
+    check_at(stem, rel_path, wrap, None);
+}
+
+fn check_at(stem: &str, rel_path: &str, wrap: WrapBounds, pose: PoseSample) {
+    let Some((ev, e)) = compare(stem, rel_path, true, pose) else { return };
     assert!(!ev.evaluation.muscles.is_empty(), "{stem}: no muscles evaluated");
     assert!(e.length <= 1e-6, "{stem}: length error {:e} m", e.length);
     assert!(e.moment_arm <= 1e-4, "{stem}: moment arm error {:e} m", e.moment_arm);
@@ -180,6 +194,12 @@ fn gait10dof18musc_eval_matches_opensim() {
     check("gait10dof18musc", "opensim-models/gait10dof18musc.osim", NO_WRAP);
 }
 
+/// A pose read from a motion file in degrees (subject01_walk_IK.mot at its row t = 0.8 s).
+#[test]
+fn gait10dof18musc_eval_at_a_motion_pose_matches_opensim() {
+    check_at("gait10dof18musc", "opensim-models/gait10dof18musc.osim", NO_WRAP, Some((1, "opensim-models/subject01_walk_IK.mot", 0.8)));
+}
+
 /// 2D_gait keeps its 18 muscles and 4 contact forces in the model's `<components>`, not in a
 /// ForceSet; the reader does not read those yet (`cadence inspect` lists them as ignored), so
 /// Cadence evaluates the model without them.
@@ -192,7 +212,7 @@ fn gait2d_eval_matches_opensim() {
 /// What the reader does read of 2D_gait: coordinates, body origins and inverse dynamics.
 #[test]
 fn gait2d_bodies_and_inverse_dynamics_match_opensim() {
-    let Some((ev, e)) = compare("2D_gait", "moco-examples/example2DWalking/2D_gait.osim", false) else { return };
+    let Some((ev, e)) = compare("2D_gait", "moco-examples/example2DWalking/2D_gait.osim", false, None) else { return };
     assert_eq!(ev.evaluation.body_positions.len(), 13, "2D_gait: ground and 12 bodies");
     assert!(e.body <= 1e-10, "2D_gait: body origin error {:e} m", e.body);
     assert!(e.inverse_dynamics <= 1e-8, "2D_gait: inverse dynamics error {:e}", e.inverse_dynamics);
