@@ -17,7 +17,10 @@ components (2D_gait keeps its muscles and contact forces in <components>, not in
   length, speed    GeometryPath length and lengthening speed (name = muscle)
   wrapped          1 if OpenSim's current path holds wrap tangent points, else 0
   ma               GeometryPath::computeMomentArm (name = muscle, index = coordinate), for every
-                   coordinate whose moment arm is not zero
+                   coordinate whose moment arm or ma_fd is not zero
+  ma_fd            -dL/dq by central differences of getLength (h = 1e-7), same coordinates: on
+                   wrapped paths and on paths with MovingPathPoints (Park's *_NoPatella muscles)
+                   OpenSim's computeMomentArm is not the derivative of its own length
   tendon_force, fiber_force, active_fiber_force, passive_fiber_force
                    per muscle after equilibrateMuscles and realizeAcceleration
   tau_id           inverse dynamics at zero accelerations with every force off (gravity only):
@@ -39,6 +42,7 @@ import opensim as osim
 from osim_fixture import SHARED, SHARED_MODELS, FIXTURES, coordinates, load, run, write_fixture
 
 ACTIVATION = 0.5
+H = 1e-7
 _shared = dict(SHARED_MODELS)
 WALK_IK = os.path.join(SHARED, "opensim-models", "subject01_walk_IK.mot")
 # (fixture stem, model path, [(motion file, time of one of its rows)] for samples 1, 2, ...)
@@ -47,6 +51,8 @@ MODELS = [
     ("leg6dof9musc", _shared["leg6dof9musc"], []),
     ("gait10dof18musc", _shared["gait10dof18musc"], [(WALK_IK, 0.8)]),
     ("2D_gait", os.path.join(SHARED, "moco-examples", "example2DWalking", "2D_gait.osim"), []),
+    ("Pedaling_Model", _shared["Pedaling_Model"], []),
+    ("subject01_metabolics", _shared["subject01_metabolics"], []),
 ]
 
 
@@ -88,6 +94,20 @@ def pose_from_motion(model, coords, motion, time):
     sys.exit(f"{motion}: no row at time {time}")
 
 
+def length_derivative(model, state, gp, c):
+    """dL/dq by central differences of GeometryPath::getLength (h = H); q is restored."""
+    q0 = c.getValue(state)
+    c.setValue(state, q0 + H, False)
+    model.realizePosition(state)
+    lp = gp.getLength(state)
+    c.setValue(state, q0 - H, False)
+    model.realizePosition(state)
+    lm = gp.getLength(state)
+    c.setValue(state, q0, False)
+    model.realizeAcceleration(state)
+    return (lp - lm) / (2 * H)
+
+
 def sample(model, state, coords, names, ui, force_list, muscles, k, t, q):
     """The rows of sample k: the model at time t and coordinates q (None: defaults), speeds 0."""
     for c, v in zip(coords, q):
@@ -116,8 +136,10 @@ def sample(model, state, coords, names, ui, force_list, muscles, k, t, q):
         rows.append((k, "wrapped", m.getName(), "", 1.0 if wrapped else 0.0))
         for c in coords:
             ma = gp.computeMomentArm(state, c)
-            if ma != 0.0:
+            fd = -length_derivative(model, state, gp, c)
+            if ma != 0.0 or abs(fd) > 1e-9:
                 rows.append((k, "ma", m.getName(), c.getName(), ma))
+                rows.append((k, "ma_fd", m.getName(), c.getName(), fd))
         rows.append((k, "tendon_force", m.getName(), "", m.getTendonForce(state)))
         rows.append((k, "fiber_force", m.getName(), "", m.getFiberForce(state)))
         rows.append((k, "active_fiber_force", m.getName(), "", m.getActiveFiberForce(state)))

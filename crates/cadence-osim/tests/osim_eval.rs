@@ -7,8 +7,8 @@
 //! path does not wrap; body origins within 1e-10 m; muscle forces within 1e-5 relative to
 //! max(|F|, 1 N), as in osim_muscles.rs; inverse dynamics within 1e-8 relative to max(|tau|, 1).
 //! Wrapped paths are evaluated in OpenSim wrap mode and held to the bounds measured for them
-//! (`WrapBounds`): OpenSim's moment arm there is `computeMomentArm`, which is not the derivative
-//! of its own length (see osim_muscles.rs), and Cadence's is.
+//! (`WrapBounds`), as are paths where OpenSim's moment arm, `computeMomentArm`, is not the
+//! derivative of its own length (see osim_muscles.rs); Cadence's moment arm is.
 
 mod common;
 
@@ -33,8 +33,12 @@ struct Errors {
     force_element: f64,
 }
 
-/// Bounds for muscles whose OpenSim path wraps at the default pose: lengths, moment arms,
-/// muscle forces and their generalised forces (relative).
+/// Bounds for the muscles whose OpenSim path wraps at the pose, or whose OpenSim moment arm
+/// (`computeMomentArm`) differs from -dL/dq of OpenSim's own length by more than 1e-6 m (Park's
+/// `*_NoPatella` muscles, whose MovingPathPoints `computeMomentArm` does not differentiate):
+/// lengths, moment arms against -dL/dq of OpenSim's length (central differences in the
+/// fixture), muscle forces, and generalised forces (relative; OpenSim applies the tension
+/// through `computeMomentArm`, Cadence through -dL/dq).
 struct WrapBounds {
     length: f64,
     moment_arm: f64,
@@ -88,41 +92,50 @@ fn compare(stem: &str, rel_path: &str, forces: bool, pose: PoseSample) -> Option
     if forces {
         assert_eq!(our_muscles, fixture_muscles, "{stem}: muscles differ from OpenSim's");
     }
-    let mut wrapped = BTreeSet::new();
+    // Muscles whose OpenSim path wraps, or whose computeMomentArm is not -dL/dq of its length.
+    let mut inconsistent = BTreeSet::new();
     for m in &ev.evaluation.muscles {
         let n = m.name.as_str();
         let w = get(s, "wrapped", n) != 0.0;
-        if w {
-            wrapped.insert(n.to_string());
-        }
         let e_len = (m.length - get(s, "length", n)).abs();
         assert_eq!(m.lengthening_speed, 0.0, "{stem}: {n} lengthens at zero speeds");
         assert_eq!(get(s, "speed", n), 0.0);
-        // Moment arms about every coordinate either side reports.
-        let mut e_ma: f64 = 0.0;
+        // Moment arms about every coordinate either side reports, against OpenSim's
+        // computeMomentArm (ma) and against -dL/dq of OpenSim's length (ma_fd).
+        let (mut e_ma, mut e_fd, mut opensim_consistent): (f64, f64, bool) = (0.0, 0.0, !w);
         for c in names {
-            let theirs = s.indexed.get(&("ma".into(), n.into(), c.clone())).copied().unwrap_or(0.0);
+            let ma = s.indexed.get(&("ma".into(), n.into(), c.clone())).copied().unwrap_or(0.0);
+            let fd = s.indexed.get(&("ma_fd".into(), n.into(), c.clone())).copied().unwrap_or(0.0);
             let ours = ev.value(Element::Muscle, n, "moment_arm", c).unwrap_or(0.0);
+            opensim_consistent &= (ma - fd).abs() <= 1e-6;
             // OpenSim's computeMomentArm gives round-off (1e-18) about coordinates a path does
             // not span.
-            if theirs.abs() > 1e-12 {
+            if fd.abs() > 1e-6 {
                 assert!(ev.value(Element::Muscle, n, "moment_arm", c).is_some(), "{stem}: {n} spans {c} in OpenSim, not in Cadence");
             }
-            e_ma = e_ma.max((ours - theirs).abs());
+            e_ma = e_ma.max((ours - ma).abs());
+            e_fd = e_fd.max((ours - fd).abs());
         }
         let mut e_f: f64 = 0.0;
         for q in ["tendon_force", "fiber_force", "active_fiber_force", "passive_fiber_force"] {
             e_f = e_f.max(rel(v(Element::Muscle, n, q, ""), get(s, q, n)));
         }
-        println!("{stem}: {n:<12} wrapped {} length {:.4e} m  moment arm {e_ma:.2e}  forces {e_f:.2e} (tendon force {:.6} N, OpenSim {:.6} N)", w as u8, e_len, m.output.tendon_force, get(s, "tendon_force", n));
-        if w {
-            err.wrapped_length = err.wrapped_length.max(e_len);
-            err.wrapped_moment_arm = err.wrapped_moment_arm.max(e_ma);
-            err.wrapped_muscle_force = err.wrapped_muscle_force.max(e_f);
-        } else {
+        println!(
+            "{stem}: {n:<12} wrapped {} length {:.2e} m  moment arm {e_ma:.2e} (vs -dL/dq {e_fd:.2e})  forces {e_f:.2e} (tendon force {:.6} N, OpenSim {:.6} N)",
+            w as u8,
+            e_len,
+            m.output.tendon_force,
+            get(s, "tendon_force", n)
+        );
+        if opensim_consistent {
             err.length = err.length.max(e_len);
             err.moment_arm = err.moment_arm.max(e_ma);
             err.muscle_force = err.muscle_force.max(e_f);
+        } else {
+            inconsistent.insert(n.to_string());
+            err.wrapped_length = err.wrapped_length.max(e_len);
+            err.wrapped_moment_arm = err.wrapped_moment_arm.max(e_fd);
+            err.wrapped_muscle_force = err.wrapped_muscle_force.max(e_f);
         }
     }
     for (b, body) in ev.model.multibody.bodies.iter().enumerate() {
@@ -143,7 +156,7 @@ fn compare(stem: &str, rel_path: &str, forces: bool, pose: PoseSample) -> Option
         for f in ev.evaluation.forces.iter().filter(|_| forces) {
             let theirs = s.indexed.get(&("tau_force".into(), f.name.clone(), c.clone())).copied().unwrap_or(0.0);
             let e = rel(v(Element::Coordinate, c, "force", &f.name), theirs);
-            if wrapped.contains(&f.name) {
+            if inconsistent.contains(&f.name) {
                 err.wrapped_force_element = err.wrapped_force_element.max(e);
             } else {
                 err.force_element = err.force_element.max(e);
@@ -175,13 +188,12 @@ fn check_at(stem: &str, rel_path: &str, wrap: WrapBounds, pose: PoseSample) {
 
 const NO_WRAP: WrapBounds = WrapBounds { length: 0.0, moment_arm: 0.0, force: 0.0, generalized: 0.0 };
 
-/// BIClong and BRA wrap at the default pose. Measured: lengths within 2.2e-9 m, muscle forces
-/// within 1.5e-7 relative; moment arms differ by up to 2.6e-4 m (BIClong) and their generalised
-/// forces by 1.2e-2 relative, because OpenSim's `computeMomentArm` on a wrapped path is not
-/// the derivative of its length and Cadence's moment arm is.
+/// BIClong and BRA wrap at the default pose. Measured: lengths within 2.2e-9 m, moment arms
+/// within 1.4e-8 m of -dL/dq of OpenSim's length (2.6e-4 m from its computeMomentArm, BIClong),
+/// muscle forces within 1.5e-7 relative, generalised forces 1.2e-2.
 #[test]
 fn arm26_eval_matches_opensim() {
-    check("arm26", "opensim-models/arm26.osim", WrapBounds { length: 1e-8, moment_arm: 5e-4, force: 1e-6, generalized: 2e-2 });
+    check("arm26", "opensim-models/arm26.osim", WrapBounds { length: 1e-8, moment_arm: 1e-7, force: 1e-6, generalized: 2e-2 });
 }
 
 #[test]
@@ -216,4 +228,19 @@ fn gait2d_bodies_and_inverse_dynamics_match_opensim() {
     assert_eq!(ev.evaluation.body_positions.len(), 13, "2D_gait: ground and 12 bodies");
     assert!(e.body <= 1e-10, "2D_gait: body origin error {:e} m", e.body);
     assert!(e.inverse_dynamics <= 1e-8, "2D_gait: inverse dynamics error {:e}", e.inverse_dynamics);
+}
+
+/// Park's model: seven muscles wrap at the default pose and two more (recfem_r_NoPatella,
+/// vaslat140_r_NoPatella) have MovingPathPoints. Measured on those: lengths within 2.7e-6 m
+/// (gasmed_r, two wrap objects, see osim_paths.rs), moment arms within 6.1e-6 m of -dL/dq of
+/// OpenSim's length, muscle forces 2.5e-4 relative (gasmed_r, from its length), generalised
+/// forces 0.30 relative.
+#[test]
+fn pedaling_model_eval_matches_opensim() {
+    check("Pedaling_Model", "park2020/Pedaling_Model.osim", WrapBounds { length: 5e-6, moment_arm: 1e-5, force: 1e-3, generalized: 0.5 });
+}
+
+#[test]
+fn subject01_metabolics_eval_matches_opensim() {
+    check("subject01_metabolics", "opensim-models/subject01_metabolics.osim", NO_WRAP);
 }
