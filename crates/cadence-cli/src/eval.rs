@@ -1,12 +1,12 @@
 //! `cadence eval <model.osim> [--pose FILE|default] [--time T] [--activation A] [--wrap W]
-//! [--out FILE.csv]`: the model evaluated at one pose (`cadence_osim::eval`), as CSV on standard
+//! [--round-like-opensim4] [--out FILE.csv]`: the model evaluated at one pose (`cadence_osim::eval`), as CSV on standard
 //! output or in a file. The table's columns are documented in docs/eval.md.
 
 use cadence_osim::eval::{evaluate_osim, format_csv, EvalOptions, Pose, WrapAlgorithm};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-pub const USAGE: &str = "cadence eval <model.osim> [--pose FILE.sto|default] [--time T] [--activation A] [--wrap geodesic|opensim] [--out FILE.csv]";
+pub const USAGE: &str = "cadence eval <model.osim> [--pose FILE.sto|default] [--time T] [--activation A] [--wrap geodesic|opensim] [--round-like-opensim4] [--out FILE.csv]";
 
 /// Parse the arguments of `cadence eval` (after the command name).
 pub fn parse(args: &[String]) -> Result<(PathBuf, EvalOptions, Option<PathBuf>), String> {
@@ -40,6 +40,7 @@ pub fn parse(args: &[String]) -> Result<(PathBuf, EvalOptions, Option<PathBuf>),
                     v => return Err(format!("--wrap: `{v}` is not `geodesic` or `opensim`")),
                 }
             }
+            "--round-like-opensim4" => options.read.round_like_opensim4_upgrade = true,
             "--out" | "-o" => out = Some(PathBuf::from(value("--out")?)),
             s if s.starts_with('-') && s.len() > 1 => return Err(format!("unknown option `{s}` for `cadence eval`")),
             s => {

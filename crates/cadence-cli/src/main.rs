@@ -27,7 +27,7 @@ Usage:
   cadence bench study <study.toml> [--data DIR] [--nodes N,N,...] [--json]
   cadence inspect <model.osim> [--strict]
   cadence eval <model.osim> [--pose FILE.sto|default] [--time T] [--activation A]
-               [--wrap geodesic|opensim] [--out FILE.csv]
+               [--wrap geodesic|opensim] [--round-like-opensim4] [--out FILE.csv]
   cadence help | --help | -h
   cadence --version
 
@@ -71,7 +71,8 @@ Commands:
           default coordinate values, zero speeds; --pose FILE: a .sto/.mot of
           coordinates (degrees converted), read at --time (default: its first row;
           linear between rows). --wrap opensim: OpenSim 4.6's wrapping approximations
-          instead of the geodesic. Columns: docs/eval.md.
+          instead of the geodesic. --round-like-opensim4: a 3.x file's joint frames and
+          inertias rounded to 6 digits, as OpenSim 4.x reads them. Columns: docs/eval.md.
 
 Exit codes:
   0  success (the solve converged)

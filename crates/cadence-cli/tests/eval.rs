@@ -78,6 +78,26 @@ fn gait10dof18musc_default_pose_matches_opensim() {
     assert_eq!(std::fs::read_to_string(&file).unwrap(), out);
 }
 
+/// Park's model is a 3.x file: with OpenSim 4's rounding and wrapping it gives OpenSim 4.6's
+/// lengths; without the rounding, the file's own values (measured: 1.2e-7 m off).
+#[test]
+fn like_opensim_options_reproduce_opensim_on_a_3x_file() {
+    let data = data_or_skip!();
+    let model = data.join("park2020/Pedaling_Model.osim");
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cadence-osim/tests/fixtures/Pedaling_Model_eval.csv");
+    let fixture = std::fs::read_to_string(&p).unwrap();
+    let theirs: f64 = fixture.lines().find(|l| l.starts_with("0,length,recfem_r_NoPatella,")).and_then(|l| l.rsplit(',').next()?.parse().ok()).unwrap();
+    let length = |extra: &[&str]| {
+        let mut args = vec!["eval", model.to_str().unwrap(), "--wrap", "opensim"];
+        args.extend(extra);
+        let o = cadence(&args);
+        assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+        table(&text(&o).0)[&key("muscle", "recfem_r_NoPatella", "length", "")]
+    };
+    assert!((length(&["--round-like-opensim4"]) - theirs).abs() < 1e-12);
+    assert!((length(&[]) - theirs).abs() > 1e-8);
+}
+
 #[test]
 fn pose_from_a_motion_file_in_degrees() {
     let data = data_or_skip!();
