@@ -18,16 +18,17 @@ components (2D_gait keeps its muscles and contact forces in <components>, not in
   wrapped          1 if OpenSim's current path holds wrap tangent points, else 0
   ma               GeometryPath::computeMomentArm (name = muscle, index = coordinate), for every
                    coordinate whose moment arm or ma_fd is not zero
-  ma_fd            -dL/dq by central differences of getLength (h = 1e-7), same coordinates: on
+  ma_fd            -dL/dq by central differences of getLength (h = 1e-7), where it differs from
+                   ma by more than 1e-8 (elsewhere it is ma, up to the differences' error): on
                    wrapped paths and on paths with MovingPathPoints (Park's *_NoPatella muscles)
                    OpenSim's computeMomentArm is not the derivative of its own length
   tendon_force, fiber_force, active_fiber_force, passive_fiber_force
                    per muscle after equilibrateMuscles and realizeAcceleration
   tau_id           inverse dynamics at zero accelerations with every force off (gravity only):
                    InverseDynamicsSolver::solve, per coordinate
-  tau_force        the generalised force of each force element (name = force, index =
-                   coordinate): tau_id with every force off minus tau_id with only that force on
-                   (muscles at their equilibrium state), where not zero
+  tau_force        the generalised force of each force element other than a muscle (name =
+                   force, index = coordinate): tau_id with every force off minus tau_id with
+                   only that force on, where not zero (a muscle's is tendon_force * ma)
 
 Every joint of these models has u = qdot (checked), so mobility forces are generalised forces.
 
@@ -54,6 +55,8 @@ MODELS = [
     ("Pedaling_Model", _shared["Pedaling_Model"], []),
     ("subject01_metabolics", _shared["subject01_metabolics"], []),
 ]
+# subject_walk_scaled.osim (80 muscles) and Falisse_et_al_2022.osim (92) run too, but their
+# fixtures come to 56 and 67 KB, over this folder's 50 KB per fixture.
 
 
 def vec(v):
@@ -139,7 +142,8 @@ def sample(model, state, coords, names, ui, force_list, muscles, k, t, q):
             fd = -length_derivative(model, state, gp, c)
             if ma != 0.0 or abs(fd) > 1e-9:
                 rows.append((k, "ma", m.getName(), c.getName(), ma))
-                rows.append((k, "ma_fd", m.getName(), c.getName(), fd))
+                if abs(ma - fd) > 1e-8:
+                    rows.append((k, "ma_fd", m.getName(), c.getName(), fd))
         rows.append((k, "tendon_force", m.getName(), "", m.getTendonForce(state)))
         rows.append((k, "fiber_force", m.getName(), "", m.getFiberForce(state)))
         rows.append((k, "active_fiber_force", m.getName(), "", m.getActiveFiberForce(state)))
@@ -150,7 +154,9 @@ def sample(model, state, coords, names, ui, force_list, muscles, k, t, q):
     tau_none = inverse_dynamics(model, state, ui)
     for n, v in zip(names, tau_none):
         rows.append((k, "tau_id", n, "", v))
-    for f in force_list:
+    # Muscles apply F_t * computeMomentArm (osim_muscle_reference.py checks it to 5e-14), so
+    # only the other forces are written.
+    for f in (f for f in force_list if osim.Muscle.safeDownCast(f) is None):
         f.setAppliesForce(state, True)
         model.realizeAcceleration(state)
         tau_f = inverse_dynamics(model, state, ui)

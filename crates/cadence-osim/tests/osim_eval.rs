@@ -105,7 +105,8 @@ fn compare(stem: &str, rel_path: &str, forces: bool, pose: PoseSample) -> Option
         let (mut e_ma, mut e_fd, mut opensim_consistent): (f64, f64, bool) = (0.0, 0.0, !w);
         for c in names {
             let ma = s.indexed.get(&("ma".into(), n.into(), c.clone())).copied().unwrap_or(0.0);
-            let fd = s.indexed.get(&("ma_fd".into(), n.into(), c.clone())).copied().unwrap_or(0.0);
+            // The fixture has ma_fd only where it differs from ma by more than 1e-8.
+            let fd = s.indexed.get(&("ma_fd".into(), n.into(), c.clone())).copied().unwrap_or(ma);
             let ours = ev.value(Element::Muscle, n, "moment_arm", c).unwrap_or(0.0);
             opensim_consistent &= (ma - fd).abs() <= 1e-6;
             // OpenSim's computeMomentArm gives round-off (1e-18) about coordinates a path does
@@ -154,7 +155,14 @@ fn compare(stem: &str, rel_path: &str, forces: bool, pose: PoseSample) -> Option
     for c in names {
         err.inverse_dynamics = err.inverse_dynamics.max(rel(v(Element::Coordinate, c, "inverse_dynamics", ""), get(s, "tau_id", c)));
         for f in ev.evaluation.forces.iter().filter(|_| forces) {
-            let theirs = s.indexed.get(&("tau_force".into(), f.name.clone(), c.clone())).copied().unwrap_or(0.0);
+            // A muscle's generalised force in OpenSim is F_t * computeMomentArm (not in the
+            // fixture; osim_muscle_reference.py checks the relation to 5e-14).
+            let theirs = if our_muscles.contains(&f.name) {
+                let ma = s.indexed.get(&("ma".into(), f.name.clone(), c.clone())).copied().unwrap_or(0.0);
+                get(s, "tendon_force", &f.name) * ma
+            } else {
+                s.indexed.get(&("tau_force".into(), f.name.clone(), c.clone())).copied().unwrap_or(0.0)
+            };
             let e = rel(v(Element::Coordinate, c, "force", &f.name), theirs);
             if inconsistent.contains(&f.name) {
                 err.wrapped_force_element = err.wrapped_force_element.max(e);
@@ -214,9 +222,11 @@ fn gait10dof18musc_eval_at_a_motion_pose_matches_opensim() {
 
 /// 2D_gait keeps its 18 muscles and 4 contact forces in the model's `<components>`, not in a
 /// ForceSet; the reader does not read those yet (`cadence inspect` lists them as ignored), so
-/// Cadence evaluates the model without them.
+/// Cadence evaluates the model without them. With branch osim11 merged (which reads them) this
+/// test passed when it was written: muscle forces within 2.1e-16, contact forces' generalised
+/// forces 4.5e-13, lengths exact, moment arms 2.8e-17 m.
 #[test]
-#[ignore = "the .osim reader does not read forces in the model's <components> yet (issue 11, deliverable 1)"]
+#[ignore = "the .osim reader does not read forces in the model's <components> yet (issue 11, deliverable 1; branch osim11 does)"]
 fn gait2d_eval_matches_opensim() {
     check("2D_gait", "moco-examples/example2DWalking/2D_gait.osim", NO_WRAP);
 }
