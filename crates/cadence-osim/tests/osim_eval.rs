@@ -223,8 +223,8 @@ fn gait10dof18musc_eval_at_a_motion_pose_matches_opensim() {
 /// 2D_gait keeps its 18 muscles and 4 contact forces in the model's `<components>`, not in a
 /// ForceSet; the reader does not read those yet (`cadence inspect` lists them as ignored), so
 /// Cadence evaluates the model without them. With branch osim11 merged (which reads them) this
-/// test passed when it was written: muscle forces within 2.1e-16, contact forces' generalised
-/// forces 4.5e-13, lengths exact, moment arms 2.8e-17 m.
+/// test passed when it was written: muscle forces within 2.1e-16, generalised
+/// forces 3.9e-14, lengths exact, moment arms 2.8e-17 m.
 #[test]
 #[ignore = "the .osim reader does not read forces in the model's <components> yet (issue 11, deliverable 1; branch osim11 does)"]
 fn gait2d_eval_matches_opensim() {
