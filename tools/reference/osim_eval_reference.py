@@ -5,7 +5,8 @@
 For each model below, with its ConstraintSet, ControllerSet and ProbeSet removed (as in the other
 osim_*_reference.py scripts: moment arms are then plain partial derivatives, and the eval command
 does not enforce constraints either), sample 0 is the default state: every coordinate at its default
-value, every speed 0, time 0; gait10dof18musc has a sample 1, the coordinates of one row of
+value, every speed 0, time 0 (for the 3-D models in PATHS_ONLY without the muscle forces and
+tau_force); gait10dof18musc has a sample 1, the coordinates of one row of
 subject01_walk_IK.mot (t = 0.8 s, converted from degrees by OpenSim), speeds 0. Every muscle's activation is set to ACTIVATION and
 Model::equilibrateMuscles is called. Forces and muscles are looked up among all the model's
 components (2D_gait keeps its muscles and contact forces in <components>, not in its ForceSet). Written to crates/cadence-osim/tests/fixtures/<stem>_eval.csv
@@ -54,9 +55,12 @@ MODELS = [
     ("2D_gait", os.path.join(SHARED, "moco-examples", "example2DWalking", "2D_gait.osim"), []),
     ("Pedaling_Model", _shared["Pedaling_Model"], []),
     ("subject01_metabolics", _shared["subject01_metabolics"], []),
+    ("subject_walk_scaled", os.path.join(SHARED, "moco-examples", "example3DWalking", "subject_walk_scaled.osim"), []),
+    ("Falisse_et_al_2022", os.path.join(SHARED, "predsim", "Falisse_et_al_2022", "Falisse_et_al_2022.osim"), []),
 ]
-# subject_walk_scaled.osim (80 muscles) and Falisse_et_al_2022.osim (92) run too, but their
-# fixtures come to 56 and 67 KB, over this folder's 50 KB per fixture.
+# The 3-D models (80 and 92 muscles) get paths only (no muscle forces, no tau_force), which keeps
+# their fixtures under 50 KB.
+PATHS_ONLY = {"subject_walk_scaled", "Falisse_et_al_2022"}
 
 
 def vec(v):
@@ -111,8 +115,9 @@ def length_derivative(model, state, gp, c):
     return (lp - lm) / (2 * H)
 
 
-def sample(model, state, coords, names, ui, force_list, muscles, k, t, q):
-    """The rows of sample k: the model at time t and coordinates q (None: defaults), speeds 0."""
+def sample(model, state, coords, names, ui, force_list, muscles, k, t, q, paths_only=False):
+    """The rows of sample k: the model at time t and coordinates q, speeds 0; with paths_only
+    no muscle forces and no tau_force."""
     for c, v in zip(coords, q):
         c.setValue(state, float(v), False)
     state.setTime(t)
@@ -144,6 +149,8 @@ def sample(model, state, coords, names, ui, force_list, muscles, k, t, q):
                 rows.append((k, "ma", m.getName(), c.getName(), ma))
                 if abs(ma - fd) > 1e-8:
                     rows.append((k, "ma_fd", m.getName(), c.getName(), fd))
+        if paths_only:
+            continue
         rows.append((k, "tendon_force", m.getName(), "", m.getTendonForce(state)))
         rows.append((k, "fiber_force", m.getName(), "", m.getFiberForce(state)))
         rows.append((k, "active_fiber_force", m.getName(), "", m.getActiveFiberForce(state)))
@@ -156,7 +163,7 @@ def sample(model, state, coords, names, ui, force_list, muscles, k, t, q):
         rows.append((k, "tau_id", n, "", v))
     # Muscles apply F_t * computeMomentArm (osim_muscle_reference.py checks it to 5e-14), so
     # only the other forces are written.
-    for f in (f for f in force_list if osim.Muscle.safeDownCast(f) is None):
+    for f in (f for f in force_list if osim.Muscle.safeDownCast(f) is None and not paths_only):
         f.setAppliesForce(state, True)
         model.realizeAcceleration(state)
         tau_f = inverse_dynamics(model, state, ui)
@@ -178,7 +185,7 @@ def reference(stem, path, poses):
     force_list = [f for f in (osim.Force.safeDownCast(c) for c in model.getComponentsList()) if f is not None]
     muscles = [m for m in (osim.Muscle.safeDownCast(f) for f in force_list) if m is not None]
     state = model.initializeState()
-    rows = sample(model, state, coords, names, ui, force_list, muscles, 0, 0.0, [c.getDefaultValue() for c in coords])
+    rows = sample(model, state, coords, names, ui, force_list, muscles, 0, 0.0, [c.getDefaultValue() for c in coords], stem in PATHS_ONLY)
     for k, (motion, t) in enumerate(poses, start=1):
         state = model.initializeState()
         rows += sample(model, state, coords, names, ui, force_list, muscles, k, t, pose_from_motion(model, coords, motion, t))

@@ -58,9 +58,21 @@ fn get(s: &Sample, q: &str, n: &str) -> f64 {
 /// 0), else (sample, motion file under shared/data, time).
 type PoseSample<'a> = Option<(usize, &'a str, f64)>;
 
-/// With `forces` false only the coordinates, body origins and inverse dynamics are compared
-/// (for a model whose forces the reader does not read yet).
-fn compare(stem: &str, rel_path: &str, forces: bool, pose: PoseSample) -> Option<(ModelEvaluation, Errors)> {
+/// What is compared.
+#[derive(Clone, Copy, PartialEq)]
+enum Scope {
+    /// Everything in the fixture.
+    All,
+    /// Coordinates, body origins, inverse dynamics and muscle paths (the 3-D models' fixtures
+    /// hold no forces).
+    Paths,
+    /// Coordinates, body origins and inverse dynamics (a model whose forces the reader does not
+    /// read yet).
+    Bodies,
+}
+
+fn compare(stem: &str, rel_path: &str, scope: Scope, pose: PoseSample) -> Option<(ModelEvaluation, Errors)> {
+    let forces = scope == Scope::All;
     let data = common::shared_data()?;
     let path = data.join(rel_path);
     let fixture = read_fixture(&common::fixtures().join(format!("{stem}_eval.csv")));
@@ -89,7 +101,7 @@ fn compare(stem: &str, rel_path: &str, forces: bool, pose: PoseSample) -> Option
     }
     let fixture_muscles: BTreeSet<&String> = s.scalar.keys().filter(|(q, _)| q == "length").map(|(_, n)| n).collect();
     let our_muscles: BTreeSet<&String> = ev.evaluation.muscles.iter().map(|m| &m.name).collect();
-    if forces {
+    if scope != Scope::Bodies {
         assert_eq!(our_muscles, fixture_muscles, "{stem}: muscles differ from OpenSim's");
     }
     // Muscles whose OpenSim path wraps, or whose computeMomentArm is not -dL/dq of its length.
@@ -118,15 +130,15 @@ fn compare(stem: &str, rel_path: &str, forces: bool, pose: PoseSample) -> Option
             e_fd = e_fd.max((ours - fd).abs());
         }
         let mut e_f: f64 = 0.0;
-        for q in ["tendon_force", "fiber_force", "active_fiber_force", "passive_fiber_force"] {
+        for q in ["tendon_force", "fiber_force", "active_fiber_force", "passive_fiber_force"].iter().filter(|_| forces) {
             e_f = e_f.max(rel(v(Element::Muscle, n, q, ""), get(s, q, n)));
         }
         println!(
-            "{stem}: {n:<12} wrapped {} length {:.2e} m  moment arm {e_ma:.2e} (vs -dL/dq {e_fd:.2e})  forces {e_f:.2e} (tendon force {:.6} N, OpenSim {:.6} N)",
+            "{stem}: {n:<12} wrapped {} length {:.2e} m  moment arm {e_ma:.2e} (vs -dL/dq {e_fd:.2e})  forces {e_f:.2e} (tendon force {:.6} N, OpenSim {:?} N)",
             w as u8,
             e_len,
             m.output.tendon_force,
-            get(s, "tendon_force", n)
+            s.scalar.get(&("tendon_force".to_string(), n.to_string()))
         );
         if opensim_consistent {
             err.length = err.length.max(e_len);
@@ -180,7 +192,11 @@ fn check(stem: &str, rel_path: &str, wrap: WrapBounds) {
 }
 
 fn check_at(stem: &str, rel_path: &str, wrap: WrapBounds, pose: PoseSample) {
-    let Some((ev, e)) = compare(stem, rel_path, true, pose) else { return };
+    check_scope(stem, rel_path, wrap, pose, Scope::All);
+}
+
+fn check_scope(stem: &str, rel_path: &str, wrap: WrapBounds, pose: PoseSample, scope: Scope) {
+    let Some((ev, e)) = compare(stem, rel_path, scope, pose) else { return };
     assert!(!ev.evaluation.muscles.is_empty(), "{stem}: no muscles evaluated");
     assert!(e.length <= 1e-6, "{stem}: length error {:e} m", e.length);
     assert!(e.moment_arm <= 1e-4, "{stem}: moment arm error {:e} m", e.moment_arm);
@@ -234,7 +250,7 @@ fn gait2d_eval_matches_opensim() {
 /// What the reader does read of 2D_gait: coordinates, body origins and inverse dynamics.
 #[test]
 fn gait2d_bodies_and_inverse_dynamics_match_opensim() {
-    let Some((ev, e)) = compare("2D_gait", "moco-examples/example2DWalking/2D_gait.osim", false, None) else { return };
+    let Some((ev, e)) = compare("2D_gait", "moco-examples/example2DWalking/2D_gait.osim", Scope::Bodies, None) else { return };
     assert_eq!(ev.evaluation.body_positions.len(), 13, "2D_gait: ground and 12 bodies");
     assert!(e.body <= 1e-10, "2D_gait: body origin error {:e} m", e.body);
     assert!(e.inverse_dynamics <= 1e-8, "2D_gait: inverse dynamics error {:e}", e.inverse_dynamics);
@@ -253,4 +269,19 @@ fn pedaling_model_eval_matches_opensim() {
 #[test]
 fn subject01_metabolics_eval_matches_opensim() {
     check("subject01_metabolics", "opensim-models/subject01_metabolics.osim", NO_WRAP);
+}
+
+/// The 3-D models: paths, bodies and inverse dynamics (their fixtures hold no forces).
+/// subject_walk_scaled: 26 of its 80 muscles wrap at the default pose. Measured on those:
+/// lengths within 6.3e-6 m (gaslat_l/r; 3.3e-7 m gasmed), moment arms within 2.2e-6 m of -dL/dq
+/// of OpenSim's length (gaslat's computeMomentArm is 1.5e-2 m from both).
+#[test]
+fn subject_walk_scaled_paths_match_opensim() {
+    let wrap = WrapBounds { length: 1e-5, moment_arm: 5e-6, force: 0.0, generalized: 0.0 };
+    check_scope("subject_walk_scaled", "moco-examples/example3DWalking/subject_walk_scaled.osim", wrap, None, Scope::Paths);
+}
+
+#[test]
+fn falisse_2022_paths_match_opensim() {
+    check_scope("Falisse_et_al_2022", "predsim/Falisse_et_al_2022/Falisse_et_al_2022.osim", NO_WRAP, None, Scope::Paths);
 }
