@@ -7,13 +7,16 @@ osim_*_reference.py scripts: moment arms are then plain partial derivatives, and
 does not enforce constraints either), sample 0 is the default state: every coordinate at its default
 value, every speed 0, time 0 (for the 3-D models in PATHS_ONLY without the muscle forces and
 tau_force); gait10dof18musc has a sample 1, the coordinates of one row of
-subject01_walk_IK.mot (t = 0.8 s, converted from degrees by OpenSim), speeds 0. Every muscle's activation is set to ACTIVATION and
+subject01_walk_IK.mot (t = 0.8 s, converted from degrees by OpenSim), speeds 0, and a sample 2,
+the same pose with speeds, written to fixtures/gait10dof18musc_eval_states.sto for Cadence to
+read (paths only: with speeds OpenSim's equilibrium splits the lengthening between fibre and
+tendon, Cadence's does not). Every muscle's activation is set to ACTIVATION and
 Model::equilibrateMuscles is called. Forces and muscles are looked up among all the model's
 components (2D_gait keeps its muscles and contact forces in <components>, not in its ForceSet). Written to crates/cadence-osim/tests/fixtures/<stem>_eval.csv
 (columns sample,quantity,name,index,value):
 
   time, activation the state's time and the activation used (name empty)
-  q                coordinate default values (name = coordinate)
+  q, qd            coordinate values and speeds (name = coordinate)
   pos              every body's origin in ground (name = body, index = 0..2)
   length, speed    GeometryPath length and lengthening speed (name = muscle)
   wrapped          1 if OpenSim's current path holds wrap tangent points, else 0
@@ -60,6 +63,7 @@ MODELS = [
 ]
 # The 3-D models (80 and 92 muscles) get paths only (no muscle forces, no tau_force), which keeps
 # their fixtures under 50 KB.
+STATES = os.path.join(FIXTURES, "gait10dof18musc_eval_states.sto")
 PATHS_ONLY = {"subject_walk_scaled", "Falisse_et_al_2022"}
 
 
@@ -101,6 +105,22 @@ def pose_from_motion(model, coords, motion, time):
     sys.exit(f"{motion}: no row at time {time}")
 
 
+def write_states(model, coords, t, q, qd, path):
+    """One row of coordinate values and speeds (radians), labelled with their state paths."""
+    labels = osim.StdVectorString()
+    row = osim.RowVector(2 * len(coords))
+    for i, (c, v, u) in enumerate(zip(coords, q, qd)):
+        labels.append(c.getAbsolutePathString() + "/value")
+        labels.append(c.getAbsolutePathString() + "/speed")
+        row[2 * i] = float(v)
+        row[2 * i + 1] = float(u)
+    table = osim.TimeSeriesTable()
+    table.setColumnLabels(labels)
+    table.appendRow(t, row)
+    table.addTableMetaDataString("inDegrees", "no")
+    osim.STOFileAdapter.write(table, path)
+
+
 def length_derivative(model, state, gp, c):
     """dL/dq by central differences of GeometryPath::getLength (h = H); q is restored."""
     q0 = c.getValue(state)
@@ -115,11 +135,13 @@ def length_derivative(model, state, gp, c):
     return (lp - lm) / (2 * H)
 
 
-def sample(model, state, coords, names, ui, force_list, muscles, k, t, q, paths_only=False):
-    """The rows of sample k: the model at time t and coordinates q, speeds 0; with paths_only
-    no muscle forces and no tau_force."""
+def sample(model, state, coords, names, ui, force_list, muscles, k, t, q, paths_only=False, qd=None):
+    """The rows of sample k: the model at time t, coordinates q and speeds qd (default 0); with
+    paths_only no muscle forces and no tau_force."""
     for c, v in zip(coords, q):
         c.setValue(state, float(v), False)
+    for c, v in zip(coords, qd or [0.0] * len(coords)):
+        c.setSpeedValue(state, float(v))
     state.setTime(t)
     for m in muscles:
         m.setActivation(state, ACTIVATION)
@@ -130,6 +152,7 @@ def sample(model, state, coords, names, ui, force_list, muscles, k, t, q, paths_
     rows = [(k, "time", "", "", t), (k, "activation", "", "", ACTIVATION)]
     for c in coords:
         rows.append((k, "q", c.getName(), "", c.getValue(state)))
+        rows.append((k, "qd", c.getName(), "", c.getSpeedValue(state)))
     bodies = [model.getGround()] + [model.getBodySet().get(i) for i in range(model.getBodySet().getSize())]
     for b in bodies:
         p = b.getPositionInGround(state)
@@ -189,6 +212,13 @@ def reference(stem, path, poses):
     for k, (motion, t) in enumerate(poses, start=1):
         state = model.initializeState()
         rows += sample(model, state, coords, names, ui, force_list, muscles, k, t, pose_from_motion(model, coords, motion, t))
+    if stem == "gait10dof18musc":
+        # Sample 2: the pose of sample 1 with speeds, from a states file written here.
+        t, q = 0.8, pose_from_motion(model, coords, WALK_IK, 0.8)
+        qd = [0.5 * (-1) ** i * (1 + 0.1 * i) for i in range(len(coords))]
+        write_states(model, coords, t, q, qd, STATES)
+        state = model.initializeState()
+        rows += sample(model, state, coords, names, ui, force_list, muscles, 2, t, q, True, qd)
     out = os.path.join(FIXTURES, f"{stem}_eval.csv")
     write_fixture(out, rows)
     print(f"{out}: {len(rows)} values")

@@ -22,6 +22,8 @@ use std::collections::BTreeSet;
 #[derive(Default, Debug)]
 struct Errors {
     length: f64,
+    /// Path lengthening speeds (m/s), wrapped or not.
+    speed: f64,
     moment_arm: f64,
     wrapped_length: f64,
     wrapped_moment_arm: f64,
@@ -55,7 +57,8 @@ fn get(s: &Sample, q: &str, n: &str) -> f64 {
 }
 
 /// Which sample of the fixture, and the pose that gives it: `None` for the default pose (sample
-/// 0), else (sample, motion file under shared/data, time).
+/// 0), else (sample, motion file under shared/data or, as `fixtures/<name>`, in this crate's
+/// fixtures, time).
 type PoseSample<'a> = Option<(usize, &'a str, f64)>;
 
 /// What is compared.
@@ -78,7 +81,13 @@ fn compare(stem: &str, rel_path: &str, scope: Scope, pose: PoseSample) -> Option
     let fixture = read_fixture(&common::fixtures().join(format!("{stem}_eval.csv")));
     let (k, pose, time) = match pose {
         None => (0, Pose::Default, None),
-        Some((k, motion, t)) => (k, Pose::File(data.join(motion)), Some(t)),
+        Some((k, motion, t)) => {
+            let file = match motion.strip_prefix("fixtures/") {
+                Some(name) => common::fixtures().join(name),
+                None => data.join(motion),
+            };
+            (k, Pose::File(file), Some(t))
+        }
     };
     let s = &fixture[k];
     let options = EvalOptions {
@@ -98,6 +107,7 @@ fn compare(stem: &str, rel_path: &str, scope: Scope, pose: PoseSample) -> Option
     assert_eq!(fixture_coords, names.iter().collect(), "{stem}: coordinates differ from OpenSim's");
     for n in names {
         assert!((v(Element::Coordinate, n, "value", "") - get(s, "q", n)).abs() < 1e-15, "{stem} sample {k}: value of {n}");
+        assert!((v(Element::Coordinate, n, "speed", "") - get(s, "qd", n)).abs() < 1e-15, "{stem} sample {k}: speed of {n}");
     }
     let fixture_muscles: BTreeSet<&String> = s.scalar.keys().filter(|(q, _)| q == "length").map(|(_, n)| n).collect();
     let our_muscles: BTreeSet<&String> = ev.evaluation.muscles.iter().map(|m| &m.name).collect();
@@ -110,8 +120,8 @@ fn compare(stem: &str, rel_path: &str, scope: Scope, pose: PoseSample) -> Option
         let n = m.name.as_str();
         let w = get(s, "wrapped", n) != 0.0;
         let e_len = (m.length - get(s, "length", n)).abs();
-        assert_eq!(m.lengthening_speed, 0.0, "{stem}: {n} lengthens at zero speeds");
-        assert_eq!(get(s, "speed", n), 0.0);
+        let e_speed = (m.lengthening_speed - get(s, "speed", n)).abs();
+        err.speed = err.speed.max(e_speed);
         // Moment arms about every coordinate either side reports, against OpenSim's
         // computeMomentArm (ma) and against -dL/dq of OpenSim's length (ma_fd).
         let (mut e_ma, mut e_fd, mut opensim_consistent): (f64, f64, bool) = (0.0, 0.0, !w);
@@ -199,6 +209,7 @@ fn check_scope(stem: &str, rel_path: &str, wrap: WrapBounds, pose: PoseSample, s
     let Some((ev, e)) = compare(stem, rel_path, scope, pose) else { return };
     assert!(!ev.evaluation.muscles.is_empty(), "{stem}: no muscles evaluated");
     assert!(e.length <= 1e-6, "{stem}: length error {:e} m", e.length);
+    assert!(e.speed <= 1e-10, "{stem}: lengthening speed error {:e} m/s", e.speed);
     assert!(e.moment_arm <= 1e-4, "{stem}: moment arm error {:e} m", e.moment_arm);
     assert!(e.body <= 1e-10, "{stem}: body origin error {:e} m", e.body);
     assert!(e.muscle_force <= 1e-5, "{stem}: muscle force error {:e}", e.muscle_force);
@@ -234,6 +245,16 @@ fn gait10dof18musc_eval_matches_opensim() {
 #[test]
 fn gait10dof18musc_eval_at_a_motion_pose_matches_opensim() {
     check_at("gait10dof18musc", "opensim-models/gait10dof18musc.osim", NO_WRAP, Some((1, "opensim-models/subject01_walk_IK.mot", 0.8)));
+}
+
+/// The same pose with speeds, from a states file OpenSim wrote (state paths as column labels):
+/// lengthening speeds, paths and inverse dynamics with Coriolis terms (no muscle forces: with
+/// speeds OpenSim's equilibrium splits the lengthening between fibre and tendon, Cadence's is
+/// the static one).
+#[test]
+fn gait10dof18musc_eval_with_speeds_matches_opensim() {
+    let pose = Some((2, "fixtures/gait10dof18musc_eval_states.sto", 0.8));
+    check_scope("gait10dof18musc", "opensim-models/gait10dof18musc.osim", NO_WRAP, pose, Scope::Paths);
 }
 
 /// 2D_gait keeps its 18 muscles and 4 contact forces in the model's `<components>`, not in a
