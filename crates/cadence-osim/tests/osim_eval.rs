@@ -306,3 +306,36 @@ fn subject_walk_scaled_paths_match_opensim() {
 fn falisse_2022_paths_match_opensim() {
     check_scope("Falisse_et_al_2022", "predsim/Falisse_et_al_2022/Falisse_et_al_2022.osim", NO_WRAP, None, Scope::Paths);
 }
+
+/// Accelerations given in a pose file (`<coordinate>_acceleration` columns) enter the inverse
+/// dynamics: the result is the zero-acceleration one plus M(q) qdd.
+#[test]
+fn accelerations_from_a_pose_file_enter_inverse_dynamics() {
+    let Some(data) = common::shared_data() else { return };
+    let path = data.join("opensim-models/gait10dof18musc.osim");
+    let base = evaluate_osim(&path, &EvalOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let names = &base.model.coordinate_names;
+    let q = base.evaluation.q.clone();
+    let qdd: Vec<f64> = (0..names.len()).map(|i| 0.3 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+    let mut labels = vec![];
+    let mut row = vec![];
+    for (i, n) in names.iter().enumerate() {
+        labels.extend([n.clone(), format!("{n}_acceleration")]);
+        row.extend([q[i], qdd[i]]);
+    }
+    let mut table = cadence_osim::Table::new("accelerations", labels);
+    table.push_row(0.0, &row).unwrap();
+    let dir = std::env::temp_dir().join(format!("cadence-osim-eval-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("accelerations.sto");
+    cadence_osim::write_storage(&table, &file).unwrap();
+    let ev = evaluate_osim(&path, &EvalOptions { pose: Pose::File(file), ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
+    let m = base.model.multibody.mass_matrix(&q);
+    for (i, n) in names.iter().enumerate() {
+        assert!((ev.evaluation.qdd[i] - qdd[i]).abs() < 1e-12, "{n}: acceleration {} read as {}", qdd[i], ev.evaluation.qdd[i]);
+        let expected = base.evaluation.inverse_dynamics[i] + m[i].iter().zip(&qdd).map(|(a, b)| a * b).sum::<f64>();
+        let ours = ev.value(Element::Coordinate, n, "inverse_dynamics", "").unwrap();
+        assert!(rel(ours, expected) < 1e-10, "{n}: inverse dynamics {ours}, expected {expected}");
+        assert_ne!(ours, base.evaluation.inverse_dynamics[i], "{n}: the accelerations changed nothing");
+    }
+}
