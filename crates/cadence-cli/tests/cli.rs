@@ -300,6 +300,38 @@ fn options_that_do_not_apply_to_the_model_source_are_refused() {
     );
 }
 
+/// `[sweep.grid]`: every combination of the arrays is a case, named by its values, in a fixed
+/// order, one folder and one results.csv row each, with each case's values as it set them.
+#[test]
+fn sweep_grid_runs_every_combination() {
+    let dir = scratch("rider_grid");
+    let study = dir.join("grid.toml");
+    let text = "[task]\naverage_power_w = 100\n[task.load]\nkind = \"isokinetic\"\n[mesh]\nnodes = 9\n[solver]\nmax_iter = 300\n\
+                [sweep.grid]\n\"task.cadence_rpm\" = [80.0, 90.0]\n\"model.saddle_height_m\" = [0.66, 0.67]\n";
+    std::fs::write(&study, text).unwrap();
+    let out_dir = dir.join("out");
+    let out = cadence(&["sweep", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
+    let csv = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    let col = |name: &str| rows[0].iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}: {csv}"));
+    // Sorted keys, the first slowest: model.saddle_height_m, then task.cadence_rpm.
+    let cases: Vec<&str> = rows[1..].iter().map(|r| r[col("case")]).collect();
+    assert_eq!(
+        cases,
+        ["saddle_height_m=0.66_cadence_rpm=80.0", "saddle_height_m=0.66_cadence_rpm=90.0", "saddle_height_m=0.67_cadence_rpm=80.0", "saddle_height_m=0.67_cadence_rpm=90.0"],
+        "{csv}"
+    );
+    for (row, (h, rpm)) in rows[1..].iter().zip([(0.66, 80.0), (0.66, 90.0), (0.67, 80.0), (0.67, 90.0)]) {
+        assert_eq!(row[col("status")], "Optimal", "{csv}");
+        assert_eq!(row[col("model.saddle_height_m")].parse::<f64>().unwrap(), h);
+        assert!((row[col("average_cadence_rpm")].parse::<f64>().unwrap() - rpm).abs() < 1e-3, "{csv}");
+        assert!(out_dir.join(row[col("case")]).join("summary.json").is_file());
+    }
+    // The saddle height changes the solution.
+    assert_ne!(rows[1][col("objective")], rows[3][col("objective")], "{csv}");
+}
+
 /// `cadence sweep` on a built-in-rider study: one folder per case, results.csv with the swept
 /// key as a column, and each case's cadence as it set it.
 #[test]

@@ -299,7 +299,8 @@ pub fn load(path: &Path, data: Option<&Path>) -> Result<LoadedStudy, StudyError>
 /// Parse and check study text; `path` names the file in messages and relative paths resolve
 /// against its folder.
 pub fn parse(text: &str, path: &Path, data: Option<&Path>) -> Result<LoadedStudy, StudyError> {
-    let study: Study = toml::from_str(text).map_err(|e| toml_error(e, text, path))?;
+    let mut study: Study = toml::from_str(text).map_err(|e| toml_error(e, text, path))?;
+    super::sweep::expand_grid(&mut study.sweep).map_err(|(key, msg)| StudyError::at_key(path, text, &key, msg))?;
     let base_dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -657,6 +658,17 @@ mod tests {
         assert!(e.message.contains("unknown field `power_w`"), "{e}");
         let e = err("[model]\nkind = \"osim\"\nfile = \"$data/m.osim\"\n");
         assert!(e.message.contains("pass --data DIR"), "{e}");
+    }
+
+    #[test]
+    fn a_sweep_grid_becomes_cases_when_the_study_is_read() {
+        let ls = parse("[sweep.grid]\n\"mesh.nodes\" = [11, 21]\n", Path::new("s.toml"), None).unwrap();
+        let names: Vec<&str> = ls.study.sweep.cases.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["nodes=11", "nodes=21"]);
+        let e = err("[sweep.grid]\n\"mesh.nodes\" = 11\n");
+        assert_eq!(e.key.as_deref(), Some("sweep.grid.mesh.nodes"), "{e}");
+        let e = err("[[sweep.cases]]\nname = \"nodes=11\"\n[sweep.grid]\n\"mesh.nodes\" = [11]\n");
+        assert!(e.message.contains("two sweep cases are named 'nodes=11'"), "{e}");
     }
 
     #[test]

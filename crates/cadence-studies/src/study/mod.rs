@@ -98,11 +98,15 @@ pub struct ReportSpec {
     pub overlay_controls: Option<PathBuf>,
 }
 
-/// `[sweep]`: cases run by `cadence sweep`, each the base study with some keys changed.
+/// `[sweep]`: cases run by `cadence sweep`, each the base study with some keys changed: the
+/// listed `[[sweep.cases]]`, then one case per point of `[sweep.grid]` (see
+/// [`sweep::expand_grid`], which the loader applies, so `cases` holds both).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SweepSpec {
     pub cases: Vec<SweepCase>,
+    /// Dotted key -> array of values; the Cartesian product of the arrays, in key order.
+    pub grid: toml::Table,
 }
 
 /// One case: `set` maps dotted keys (`mesh.nodes`, `task.effort.weight`; `*` for every element

@@ -1,10 +1,64 @@
-//! Sweeps: cases of a study, each the base study with some keys changed (`[[sweep.cases]]`),
-//! read and checked before anything is solved, then run one after the other by
+//! Sweeps: cases of a study, each the base study with some keys changed (`[[sweep.cases]]`
+//! and the points of `[sweep.grid]`), read and checked before anything is solved, then run one after the other by
 //! [`run_cases`] (every case sees the same inputs, so results do not depend on the order).
 
 use super::file::{parse, LoadedStudy};
 use super::run::{self, Observer, RunResult};
-use super::SweepCase;
+use super::{SweepCase, SweepSpec};
+
+/// Largest number of cases a `[sweep.grid]` may make (a typo such as a 1000-element array
+/// should be an error, not a night of solves).
+pub const MAX_GRID_CASES: usize = 10_000;
+
+/// Appends one case per point of `[sweep.grid]` to the listed cases, then empties the grid.
+/// Points go in key order (the table's sorted keys), the first key slowest, so the case list
+/// is the same for every run. A case is named by its values, `key=value` joined with `_`, where
+/// the key is its last dotted part (`mesh.nodes` -> `nodes=31`), e.g. `nodes=31_weight=0.5`.
+/// Errors name the key in `sweep.grid`.
+pub fn expand_grid(sweep: &mut SweepSpec) -> Result<(), (String, String)> {
+    if sweep.grid.is_empty() {
+        return Ok(());
+    }
+    let mut axes: Vec<(String, Vec<toml::Value>)> = vec![];
+    for (key, values) in &sweep.grid {
+        let at = format!("sweep.grid.{key}");
+        let toml::Value::Array(values) = values else {
+            return Err((at, format!("sweep.grid.\"{key}\" must be an array of values, one per grid point, found {}", values.type_str())));
+        };
+        if values.is_empty() {
+            return Err((at, format!("sweep.grid.\"{key}\" is empty: give at least one value")));
+        }
+        if let Some(v) = values.iter().find(|v| matches!(v, toml::Value::Table(_) | toml::Value::Array(_))) {
+            return Err((at, format!("sweep.grid.\"{key}\": values must be numbers, strings or booleans, found {}", v.type_str())));
+        }
+        axes.push((key.clone(), values.clone()));
+    }
+    let total = axes.iter().try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()).filter(|&n| n <= MAX_GRID_CASES));
+    let Some(total) = total else {
+        return Err(("sweep.grid".into(), format!("[sweep.grid] makes more than {MAX_GRID_CASES} cases")));
+    };
+    for point in 0..total {
+        let (mut rest, mut set, mut name) = (point, toml::Table::new(), vec![]);
+        // Mixed radix with the last key fastest.
+        let mut picks = vec![0; axes.len()];
+        for (i, (_, values)) in axes.iter().enumerate().rev() {
+            picks[i] = rest % values.len();
+            rest /= values.len();
+        }
+        for ((key, values), &k) in axes.iter().zip(&picks) {
+            let v = &values[k];
+            let shown = match v {
+                toml::Value::String(s) => s.clone(),
+                other => other.to_string(),
+            };
+            name.push(format!("{}={shown}", key.rsplit('.').next().unwrap_or(key)));
+            set.insert(key.clone(), v.clone());
+        }
+        sweep.cases.push(SweepCase { name: name.join("_"), set });
+    }
+    sweep.grid.clear();
+    Ok(())
+}
 
 /// The cases to run: every case of the study, or those named in `only` (in the study's order).
 /// Each case's text is parsed and checked as a study of its own.
@@ -98,6 +152,33 @@ fn set_value(v: &mut toml::Value, path: &[&str], value: &toml::Value) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn grid_expands_to_named_cases_in_a_fixed_order() {
+        let text = "[[cases]]\nname = \"listed\"\n[grid]\n\"mesh.nodes\" = [11, 31]\n\"task.effort.weight\" = [0.5, 1.0, 2.0]\n";
+        let mut sweep: SweepSpec = toml::from_str(text).unwrap();
+        expand_grid(&mut sweep).unwrap();
+        let names: Vec<&str> = sweep.cases.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["listed", "nodes=11_weight=0.5", "nodes=11_weight=1.0", "nodes=11_weight=2.0", "nodes=31_weight=0.5", "nodes=31_weight=1.0", "nodes=31_weight=2.0"]
+        );
+        assert_eq!(sweep.cases[6].set["mesh.nodes"].as_integer(), Some(31));
+        assert_eq!(sweep.cases[6].set["task.effort.weight"].as_float(), Some(2.0));
+        assert!(sweep.grid.is_empty());
+        for (bad, why) in [
+            ("[grid]\n\"mesh.nodes\" = 11\n", "must be an array"),
+            ("[grid]\n\"mesh.nodes\" = []\n", "is empty"),
+            ("[grid]\n\"mesh.nodes\" = [[1]]\n", "values must be numbers"),
+        ] {
+            let mut s: SweepSpec = toml::from_str(bad).unwrap();
+            let (key, msg) = expand_grid(&mut s).unwrap_err();
+            assert_eq!(key, "sweep.grid.mesh.nodes");
+            assert!(msg.contains(why), "{msg}");
+        }
+        let mut big: SweepSpec = toml::from_str(&format!("[grid]\na = [{0}]\nb = [{0}]\n", (0..101).map(|i| i.to_string()).collect::<Vec<_>>().join(","))).unwrap();
+        assert!(expand_grid(&mut big).unwrap_err().1.contains("more than 10000 cases"));
+    }
 
     #[test]
     fn sweep_cases_set_nested_and_array_keys() {
