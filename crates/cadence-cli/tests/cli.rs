@@ -300,19 +300,27 @@ fn options_that_do_not_apply_to_the_model_source_are_refused() {
     );
 }
 
-/// `[sweep.grid]`: every combination of the arrays is a case, named by its values, in a fixed
-/// order, one folder and one results.csv row each, with each case's values as it set them.
-#[test]
-fn sweep_grid_runs_every_combination() {
-    let dir = scratch("rider_grid");
-    let study = dir.join("grid.toml");
-    let text = "[task]\naverage_power_w = 100\n[task.load]\nkind = \"isokinetic\"\n[mesh]\nnodes = 9\n[solver]\nmax_iter = 300\n\
-                [sweep.grid]\n\"task.cadence_rpm\" = [80.0, 90.0]\n\"model.saddle_height_m\" = [0.66, 0.67]\n";
-    std::fs::write(&study, text).unwrap();
+/// Writes a small built-in-rider study (100 W, isokinetic crank, 9 nodes) with the given
+/// `[sweep]` text and runs `cadence sweep` on it, which must succeed: the study file, the output
+/// folder and results.csv.
+fn sweep_rider_study(name: &str, sweep: &str) -> (PathBuf, PathBuf, String) {
+    let dir = scratch(name);
+    let study = dir.join("sweep.toml");
+    let base = "[task]\naverage_power_w = 100\n[task.load]\nkind = \"isokinetic\"\n[mesh]\nnodes = 9\n[solver]\nmax_iter = 300\n";
+    std::fs::write(&study, format!("{base}{sweep}")).unwrap();
     let out_dir = dir.join("out");
     let out = cadence(&["sweep", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
     assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
     let csv = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
+    (study, out_dir, csv)
+}
+
+/// `[sweep.grid]`: every combination of the arrays is a case, named by its values, in a fixed
+/// order, one folder and one results.csv row each, with each case's values as it set them.
+#[test]
+fn sweep_grid_runs_every_combination() {
+    let sweep = "[sweep.grid]\n\"task.cadence_rpm\" = [80.0, 90.0]\n\"model.saddle_height_m\" = [0.66, 0.67]\n";
+    let (_, out_dir, csv) = sweep_rider_study("rider_grid", sweep);
     let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
     let col = |name: &str| rows[0].iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}: {csv}"));
     // Sorted keys, the first slowest: model.saddle_height_m, then task.cadence_rpm.
@@ -336,16 +344,9 @@ fn sweep_grid_runs_every_combination() {
 /// key as a column, and each case's cadence as it set it.
 #[test]
 fn sweep_runs_the_cases_of_a_built_in_rider_study() {
-    let dir = scratch("rider_sweep");
-    let study = dir.join("sweep.toml");
-    let text = "[task]\naverage_power_w = 100\n[task.load]\nkind = \"isokinetic\"\n[mesh]\nnodes = 9\n[solver]\nmax_iter = 300\n\
-                [[sweep.cases]]\nname = \"c80\"\nset = { \"task.cadence_rpm\" = 80.0 }\n\
-                [[sweep.cases]]\nname = \"c90\"\nset = { \"task.cadence_rpm\" = 90.0 }\n";
-    std::fs::write(&study, text).unwrap();
-    let out_dir = dir.join("out");
-    let out = cadence(&["sweep", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
-    assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
-    let csv = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
+    let cases = "[[sweep.cases]]\nname = \"c80\"\nset = { \"task.cadence_rpm\" = 80.0 }\n\
+                 [[sweep.cases]]\nname = \"c90\"\nset = { \"task.cadence_rpm\" = 90.0 }\n";
+    let (study, out_dir, csv) = sweep_rider_study("rider_sweep", cases);
     let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 3, "{csv}");
     let col = |name: &str| rows[0].iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}: {csv}"));
@@ -375,6 +376,7 @@ fn sweep_runs_the_cases_of_a_built_in_rider_study() {
     assert_eq!(out.stdout.matches("finished earlier with the same inputs").count(), 2, "{}", out.stdout);
     assert_eq!(std::fs::read_to_string(out_dir.join("results.csv")).unwrap(), again);
     // A changed study is solved again.
+    let text = std::fs::read_to_string(&study).unwrap();
     std::fs::write(&study, text.replace("average_power_w = 100", "average_power_w = 101")).unwrap();
     let out = cadence(&["sweep", study.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--resume", "--cases", "c90"]);
     assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
