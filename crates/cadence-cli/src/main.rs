@@ -6,6 +6,7 @@
 mod bench;
 mod eval;
 mod inspect;
+mod inverse_report;
 mod grid_map;
 mod report;
 mod run;

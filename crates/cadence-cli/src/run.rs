@@ -147,6 +147,9 @@ pub fn run(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> ExitCo
         }
     };
     println!("cadence {} run {}", env!("CARGO_PKG_VERSION"), study_path.display());
+    if matches!(loaded.study.task, study::Task::Inverse(_)) {
+        return run_inverse(&loaded, &dir);
+    }
     let r = match run::run(&loaded, &mut Printer) {
         Ok(r) => r,
         Err(e) => {
@@ -162,17 +165,62 @@ pub fn run(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> ExitCo
         }
     };
     print_result(&s, &r);
+    finish(&s.files, s.success, &s.status)
+}
+
+/// The files written, and the exit code of a run.
+fn finish(files: &std::collections::BTreeMap<String, String>, success: bool, status: &str) -> ExitCode {
     println!();
     println!("Files written");
-    for p in s.files.values() {
+    for p in files.values() {
         println!("  {p}");
     }
-    if s.success {
+    if success {
         ExitCode::SUCCESS
     } else {
-        eprintln!("cadence: the solve did not converge ({}); the files hold the last iterate", s.status);
+        eprintln!("cadence: the solve did not converge ({status}); the files hold the last iterate");
         ExitCode::from(EXIT_SOLVE_FAILED)
     }
+}
+
+/// `cadence run` of an inverse study.
+fn run_inverse(loaded: &LoadedStudy, dir: &Path) -> ExitCode {
+    let r = match run::run_inverse(loaded, &mut Printer) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let title = format!("Cadence: {}", loaded.path.display());
+    let s = match summary::write_inverse_run(dir, loaded, &r, &["report.html"], |s| vec![crate::inverse_report::html(&title, s, &r)]) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_SOLVE_FAILED);
+        }
+    };
+    let row = |k: &str, v: String| println!("  {k:<32} {v}");
+    println!();
+    println!("Results");
+    row("status", format!("{} - {}", s.status, s.status_message));
+    row("iterations", s.iterations.to_string());
+    row("objective", format!("{:.6e}", s.objective));
+    for (name, v) in &s.term_groups {
+        row(&format!("  {name}"), format!("{v:.6e}"));
+    }
+    let reserves: Vec<_> = s.actuators.iter().filter(|a| a.reserve).collect();
+    if let Some(worst) = reserves.iter().max_by(|a, b| a.rms.total_cmp(&b.rms)) {
+        row("largest reserve (RMS)", format!("{} {:.3} (peak {:.3}; all in summary.json)", worst.name, worst.rms, worst.peak));
+    }
+    row("max equilibrium error", format!("{:.2e}", s.max_equilibrium_error));
+    row("max constraint violation", format!("{:.2e} ({})", s.max_violation, s.worst_constraint));
+    let t = &r.solution.timing;
+    row("solve time", format!("{:.2} s (evaluation {:.2} s, solver {:.2} s), {} cores", s.solve_time_s, t.evaluation_s(), t.solver_s, s.cores));
+    for w in &s.warnings {
+        row("warning", w.clone());
+    }
+    finish(&s.files, s.success, &s.status)
 }
 
 /// What `cadence sweep` was asked to do.

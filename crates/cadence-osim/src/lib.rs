@@ -7,11 +7,13 @@
 
 pub mod error;
 pub mod eval;
+pub mod external_loads;
 pub mod osim;
 pub mod storage;
 pub mod trc;
 
 pub use error::{Error, Result};
 pub use osim::{parse_osim, read_osim, OsimModel, ReadOptions, Report};
+pub use external_loads::{read_external_loads, ExternalLoads};
 pub use storage::{read_storage, write_storage, Table};
 pub use trc::{read_trc, MarkerTable};

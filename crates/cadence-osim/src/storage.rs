@@ -177,15 +177,11 @@ pub fn parse_storage(text: &str, path: &Path) -> Result<Table> {
     if let Some(j) = labels.iter().position(|l| l.is_empty()) {
         return Err(Error::at_line(path, label_line, format!("column label {} is empty", j + 1)));
     }
-    if let Some((n, ln)) = n_columns {
-        if n != labels.len() {
-            return Err(Error::at_line(
-                path,
-                label_line,
-                format!("header line {ln} says nColumns={n} but {} column labels follow", labels.len()),
-            ));
-        }
-    }
+    // A count that disagrees with the labels is not an error: OpenSim 4.6 reads such files
+    // (Storage warns, TimeSeriesTable is silent), and Moco's own example3DWalking
+    // coordinates.sto says nColumns=40 over 32 labels. Each row is still checked against the
+    // labels below.
+    let _ = n_columns;
     for (j, l) in labels.iter().enumerate() {
         if let Some(first) = labels[..j].iter().position(|p| p == l) {
             return Err(Error::at_line(
@@ -398,8 +394,9 @@ mod tests {
         assert!(e.message.contains("endheader"), "{e}");
         let e = parse_storage("x\nDataType=Vec3\nendheader\ntime\ta\n", p()).unwrap_err();
         assert!(e.message.contains("Vec3"), "{e}");
-        let e = parse_storage("x\nnColumns=3\nendheader\ntime\ta\n", p()).unwrap_err();
-        assert_eq!(e.line, Some(4));
+        // nColumns disagreeing with the labels is read as OpenSim 4.6 reads it: by the labels.
+        let t = parse_storage("x\nnColumns=3\nendheader\ntime\ta\n0 1\n", p()).unwrap();
+        assert_eq!(t.labels, vec!["a".to_string()]);
     }
 
     #[test]

@@ -68,6 +68,12 @@ pub struct ModelEdits {
     /// Move one joint's location in its parent (`[model.move_joint]`): on Park's model, moving
     /// the `ground_pelvis` weld moves the saddle relative to the bottom bracket.
     pub move_joint: Option<JointMove>,
+    /// Drop every DeGrooteFregly2016 muscle's passive fibre force (Moco's
+    /// `ModOpIgnorePassiveFiberForcesDGF`).
+    pub ignore_passive_fiber_forces: bool,
+    /// Widen every DeGrooteFregly2016 muscle's active force-length curve by this factor (>= 1;
+    /// Moco's `ModOpScaleActiveFiberForceCurveWidthDGF`).
+    pub active_force_width_scale: Option<f64>,
 }
 
 /// `[model.move_joint]`: a translation added to a joint's location in its parent body's frame
@@ -161,6 +167,23 @@ pub fn apply_edits(model: &mut Model, edits: &ModelEdits) -> Result<(), String> 
     if edits.rigid_tendons {
         for m in &mut model.muscles {
             m.set_rigid_tendon()?;
+        }
+    }
+    if edits.ignore_passive_fiber_forces || edits.active_force_width_scale.is_some() {
+        let key = if edits.ignore_passive_fiber_forces { "model.ignore_passive_fiber_forces" } else { "model.active_force_width_scale" };
+        if let Some(w) = edits.active_force_width_scale.filter(|w| !(w.is_finite() && *w >= 1.0)) {
+            return Err(format!("model.active_force_width_scale = {w} is out of range: expected a number >= 1"));
+        }
+        for m in &mut model.muscles {
+            let cadence_model::model::MuscleModel::DeGrooteFregly2016(d) = &mut m.model else {
+                return Err(format!("{key} applies to DeGrooteFregly2016 muscles, and muscle '{}' is not one: add model.muscles = \"degroote\"", m.name));
+            };
+            if edits.ignore_passive_fiber_forces {
+                d.ignore_passive_fiber_force = true;
+            }
+            if let Some(w) = edits.active_force_width_scale {
+                d.active_force_width_scale = w;
+            }
         }
     }
     if let Some(mv) = &edits.move_joint {

@@ -153,7 +153,7 @@ fn park_study_reports_metabolic_rates_from_fibre_length_states() {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/park2022/tracking.toml");
     let text = std::fs::read_to_string(&file).unwrap().replace("backend = \"ipopt\"", "backend = \"ripopt\"");
     let mut study = cadence_studies::study::parse(&text, &file, Some(&data)).unwrap().study;
-    let cadence_studies::study::Task::Cycling(task) = &mut study.task;
+    let cadence_studies::study::Task::Cycling(task) = &mut study.task else { unreachable!("a cycling study") };
     task.guess.kind = cycling::GuessKind::File;
     task.guess.states = Some(data.join("N31_Equal_Optimal_States.sto"));
     task.guess.controls = Some(data.join("N31_Equal_Optimal_Controls.sto"));

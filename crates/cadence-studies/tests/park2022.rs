@@ -33,7 +33,7 @@ fn park_problem(d: &Path, wrap: WrapChoice, exact_activation: bool, acceleration
     let mut study = cadence_studies::study::parse(&text, &file, Some(d)).unwrap().study;
     let ModelSource::Osim(f) = &mut study.model.source else { panic!("tracking.toml is an OpenSim study") };
     f.wrap = wrap;
-    let Task::Cycling(task) = &mut study.task;
+    let Task::Cycling(task) = &mut study.task else { unreachable!("a cycling study") };
     task.guess.kind = GuessKind::File;
     task.guess.states = Some(d.join("N31_Equal_Optimal_States.sto"));
     task.guess.controls = Some(d.join("N31_Equal_Optimal_Controls.sto"));

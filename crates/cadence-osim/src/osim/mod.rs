@@ -16,7 +16,7 @@ pub mod functions;
 pub mod joints;
 pub mod paths;
 pub mod report;
-mod xml;
+pub(crate) mod xml;
 
 pub use constraints::{ConstraintKind, OsimConstraint};
 pub use forces::{MillardParams, MuscleParams, OsimForce, OsimMuscle, ThelenParams, MetabolicsMuscle, MetabolicsProbe};

@@ -10,6 +10,7 @@
 use super::{MeshSpec, Study, Task, NODES_MAX, NODES_MIN};
 use crate::bike_rider::BikeRiderParams;
 use crate::cycling::CyclingTask;
+use crate::inverse::InverseTask;
 use crate::source::{ModelEdits, ModelSource, ModelSpec, OsimFile};
 use cadence_nlp::SolverOptions;
 use serde::de::{self, DeserializeSeed, IntoDeserializer, MapAccess, Visitor};
@@ -121,11 +122,13 @@ impl<'de> Deserialize<'de> for ModelSpec {
                         "springs_to_constraints" => edits.springs_to_constraints = m.next_value()?,
                         "rigid_tendons" => edits.rigid_tendons = m.next_value()?,
                         "move_joint" => edits.move_joint = Some(m.next_value()?),
+                        "ignore_passive_fiber_forces" => edits.ignore_passive_fiber_forces = m.next_value()?,
+                        "active_force_width_scale" => edits.active_force_width_scale = Some(m.next_value()?),
                         _ => return Err(de::Error::custom(format!("internal: key `{key}` taken but not read"))),
                     }
                     Ok(())
                 };
-                const KEYS: &[&str] = &["kind", "file", "wrap", "muscles", "springs_to_constraints", "rigid_tendons", "move_joint"];
+                const KEYS: &[&str] = &["kind", "file", "wrap", "muscles", "springs_to_constraints", "rigid_tendons", "move_joint", "ignore_passive_fiber_forces", "active_force_width_scale"];
                 let mut passed = vec![];
                 let filter = KeyFilter { inner: map, keys: KEYS, take: &mut take, passed: &mut passed };
                 let rider = BikeRiderParams::deserialize(de::value::MapAccessDeserializer::new(filter))?;
@@ -158,6 +161,23 @@ impl<'de> Deserialize<'de> for ModelSpec {
 enum TaskKind {
     #[default]
     Cycling,
+    Inverse,
+}
+
+thread_local! {
+    /// `task.kind` as found by a first look at the whole file ([`prescan_task_kind`]): the
+    /// `[task]` table's keys go to the kind's own struct as they come, and `kind` may be written
+    /// after them, so the kind has to be known before the table is read.
+    static TASK_KIND: std::cell::Cell<TaskKind> = const { std::cell::Cell::new(TaskKind::Cycling) };
+}
+
+/// `task.kind` of a study's text; the default when absent or not a known kind (the real parse
+/// then reports it at its line).
+fn prescan_task_kind(text: &str) -> TaskKind {
+    let doc: Option<toml::Table> = text.parse().ok();
+    doc.and_then(|d| d.get("task")?.get("kind")?.as_str().map(str::to_string))
+        .and_then(|k| TaskKind::deserialize(de::value::StrDeserializer::<de::value::Error>::new(&k)).ok())
+        .unwrap_or_default()
 }
 
 impl<'de> Deserialize<'de> for Task {
@@ -179,10 +199,15 @@ impl<'de> Deserialize<'de> for Task {
                 };
                 let mut passed = vec![];
                 let filter = KeyFilter { inner: map, keys: &["kind"], take: &mut take, passed: &mut passed };
-                let task = CyclingTask::deserialize(de::value::MapAccessDeserializer::new(filter))?;
-                match kind.unwrap_or_default() {
-                    TaskKind::Cycling => Ok(Task::Cycling(task)),
+                let expected = TASK_KIND.with(|k| k.get());
+                let task = match expected {
+                    TaskKind::Cycling => Task::Cycling(CyclingTask::deserialize(de::value::MapAccessDeserializer::new(filter))?),
+                    TaskKind::Inverse => Task::Inverse(InverseTask::deserialize(de::value::MapAccessDeserializer::new(filter))?),
+                };
+                if kind.unwrap_or_default() != expected {
+                    return Err(de::Error::custom("task.kind changed between readings of the file"));
                 }
+                Ok(task)
             }
         }
         d.deserialize_map(V)
@@ -273,9 +298,11 @@ impl LoadedStudy {
         }
     }
 
-    pub fn cycling(&self) -> &CyclingTask {
+    /// The cycling task, if the study is one.
+    pub fn cycling(&self) -> Option<&CyclingTask> {
         match &self.study.task {
-            Task::Cycling(t) => t,
+            Task::Cycling(t) => Some(t),
+            _ => None,
         }
     }
 }
@@ -300,7 +327,10 @@ pub fn load(path: &Path, data: Option<&Path>) -> Result<LoadedStudy, StudyError>
 /// Parse and check study text; `path` names the file in messages and relative paths resolve
 /// against its folder.
 pub fn parse(text: &str, path: &Path, data: Option<&Path>) -> Result<LoadedStudy, StudyError> {
-    let mut study: Study = toml::from_str(text).map_err(|e| toml_error(e, text, path))?;
+    TASK_KIND.with(|k| k.set(prescan_task_kind(text)));
+    let parsed: Result<Study, _> = toml::from_str(text);
+    TASK_KIND.with(|k| k.set(TaskKind::Cycling));
+    let mut study = parsed.map_err(|e| toml_error(e, text, path))?;
     super::sweep::expand_grid(&mut study.sweep).map_err(|(key, msg)| StudyError::at_key(path, text, &key, msg))?;
     let base_dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -338,15 +368,24 @@ fn resolve_paths(l: &mut LoadedStudy) -> Result<(), (String, String)> {
     if let ModelSource::Osim(f) = &mut st.model.source {
         resolve("model.file", &mut f.file)?;
     }
-    let Task::Cycling(task) = &mut st.task;
-    for g in &mut task.tracking {
-        resolve("task.tracking.reference", &mut g.reference)?;
-    }
-    if let Some(p) = &mut task.guess.states {
-        resolve("task.guess.states", p)?;
-    }
-    if let Some(p) = &mut task.guess.controls {
-        resolve("task.guess.controls", p)?;
+    match &mut st.task {
+        Task::Cycling(task) => {
+            for g in &mut task.tracking {
+                resolve("task.tracking.reference", &mut g.reference)?;
+            }
+            if let Some(p) = &mut task.guess.states {
+                resolve("task.guess.states", p)?;
+            }
+            if let Some(p) = &mut task.guess.controls {
+                resolve("task.guess.controls", p)?;
+            }
+        }
+        Task::Inverse(task) => {
+            resolve("task.kinematics", &mut task.kinematics)?;
+            if let Some(p) = &mut task.external_loads {
+                resolve("task.external_loads", p)?;
+            }
+        }
     }
     if let Some(p) = &mut st.report.overlay_states {
         resolve("report.overlay_states", p)?;
@@ -368,8 +407,24 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
     if let ModelSource::BicycleRider(r) = &study.model.source {
         r.validate().map_err(keyed)?;
     }
-    let Task::Cycling(task) = &study.task;
-    task.validate().map_err(keyed)?;
+    match &study.task {
+        Task::Cycling(task) => task.validate().map_err(keyed)?,
+        Task::Inverse(task) => {
+            task.validate().map_err(keyed)?;
+            if !matches!(study.model.source, ModelSource::Osim(_)) {
+                return Err(("task.kind".into(), "task.kind = \"inverse\" needs an OpenSim model (model.kind = \"osim\") with its kinematics".into()));
+            }
+            if !study.sweep.cases.is_empty() {
+                return Err(("sweep".into(), "sweeps of inverse tasks are not supported yet: run each case as its own study".into()));
+            }
+            if study.mesh.warm_start_nodes.is_some() {
+                return Err(("mesh.warm_start_nodes".into(), "mesh.warm_start_nodes does nothing for an inverse task (it starts near its solution from any guess): leave it out".into()));
+            }
+            if study.report.overlay_states.is_some() {
+                return Err(("report.overlay_states".into(), "report overlays are for cycling tasks; an inverse task has none yet".into()));
+            }
+        }
+    }
     validate_mesh(&study.mesh)?;
     validate_solver("solver", &study.solver)?;
     if let Some(p) = &study.polish {

@@ -43,6 +43,8 @@ pub struct Study {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Task {
     Cycling(CyclingTask),
+    /// `kind = "inverse"`: the motion given, the muscle controls found (MocoInverse).
+    Inverse(crate::inverse::InverseTask),
 }
 
 impl Default for Task {
@@ -55,6 +57,7 @@ impl Task {
     pub fn kind_name(&self) -> &'static str {
         match self {
             Task::Cycling(_) => "cycling",
+            Task::Inverse(_) => "inverse",
         }
     }
 }

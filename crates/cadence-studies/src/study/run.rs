@@ -5,6 +5,8 @@ use super::file::LoadedStudy;
 use super::Task;
 use crate::cycling::outputs::CyclingOutputs;
 use crate::cycling::{self, CyclingProblem, LoadSpec};
+use crate::inverse::outputs::InverseOutputs;
+use crate::inverse::InverseProblem;
 use crate::source;
 use cadence_nlp::{Iteration, SolverOptions, Status};
 use cadence_ocp::{transcribe, OcpSolution, ProblemSize, Trajectory, Transcription};
@@ -133,7 +135,7 @@ pub fn describe_task(cp: &CyclingProblem) -> String {
 /// Errors are about the study's values, prefixed with its file.
 pub fn build(study: &LoadedStudy) -> Result<(CyclingProblem, Transcription), String> {
     let problem = build_problem(study)?;
-    let tr = transcribe_guess(study, &problem, &problem.guess)?;
+    let tr = transcribe_guess(study, &problem.problem, &problem.guess)?;
     Ok((problem, tr))
 }
 
@@ -143,13 +145,14 @@ pub fn build_problem(study: &LoadedStudy) -> Result<CyclingProblem, String> {
     let loaded = source::load(&s.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
     match &s.task {
         Task::Cycling(task) => cycling::build(loaded, task),
+        Task::Inverse(_) => Err("an inverse task has no cycling problem (cadence run solves it; sweeps of it are not supported yet)".into()),
     }
     .map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))
 }
 
 /// The problem on the study's mesh from `guess`.
-fn transcribe_guess(study: &LoadedStudy, problem: &CyclingProblem, guess: &Trajectory) -> Result<Transcription, String> {
-    transcribe(&problem.problem, study.study.mesh.scheme, study.study.mesh.nodes, guess).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))
+fn transcribe_guess(study: &LoadedStudy, problem: &cadence_ocp::Problem, guess: &Trajectory) -> Result<Transcription, String> {
+    transcribe(problem, study.study.mesh.scheme, study.study.mesh.nodes, guess).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))
 }
 
 /// `start` made a guess for `problem`: the same state and control names, its time stretched to
@@ -210,9 +213,9 @@ pub fn run_from(study: &LoadedStudy, observer: &mut dyn Observer, start: Option<
     let s = &study.study;
     let t0 = Instant::now();
     let problem = build_problem(study)?;
-    let mut tr = match start {
-        Some(start) => transcribe_guess(study, &problem, &fit_start(study, &problem, &start.trajectory)?)?,
-        None => transcribe_guess(study, &problem, &problem.guess)?,
+    let tr = match start {
+        Some(start) => transcribe_guess(study, &problem.problem, &fit_start(study, &problem, &start.trajectory)?)?,
+        None => transcribe_guess(study, &problem.problem, &problem.guess)?,
     };
     // A warm start's first stage starts near the solution: a small barrier parameter.
     let mut first = s.solver.clone();
@@ -222,11 +225,30 @@ pub fn run_from(study: &LoadedStudy, observer: &mut dyn Observer, start: Option<
     // The report's overlay is read now, so that a broken file is found before the solve.
     let overlay = read_overlay(study, &problem)?;
     let build_time_s = t0.elapsed().as_secs_f64();
-    let (scheme, nodes) = (s.mesh.scheme, s.mesh.nodes);
+    let coarse = s.mesh.warm_start_nodes.filter(|_| start.is_none());
+    announce(study, &problem.model, describe_task(&problem), &tr, coarse, build_time_s, &first, problem.warnings.clone(), observer);
+    let solved = solve_schedule(study, &problem.problem, &problem.guess, tr, &first, coarse, observer)?;
+    let outputs = problem.outputs(&solved.solution.trajectory, s.mesh.scheme, |p| solved.transcription.is_mesh_point(p));
+    Ok(RunResult { problem, solution: solved.solution, outputs, log: solved.log, stages: solved.stages, build_time_s, overlay })
+}
 
-    let mut schedule: Vec<&SolverOptions> = vec![&first];
+/// Tell the observer what is about to be solved.
+#[allow(clippy::too_many_arguments)]
+fn announce(
+    study: &LoadedStudy,
+    model: &cadence_model::model::Model,
+    task: String,
+    tr: &Transcription,
+    coarse: Option<usize>,
+    build_time_s: f64,
+    first: &SolverOptions,
+    warnings: Vec<String>,
+    observer: &mut dyn Observer,
+) {
+    let s = &study.study;
+    let (scheme, nodes) = (s.mesh.scheme, s.mesh.nodes);
+    let mut schedule: Vec<&SolverOptions> = vec![first];
     schedule.extend(s.polish.as_ref());
-    let model = &problem.model;
     observer.setup(&Setup {
         model: format!(
             "{}: {} coordinates, {} muscles, {} forces, {} constraints",
@@ -236,8 +258,8 @@ pub fn run_from(study: &LoadedStudy, observer: &mut dyn Observer, start: Option<
             model.forces.len(),
             model.constraints.len()
         ),
-        task: describe_task(&problem),
-        mesh: match s.mesh.warm_start_nodes.filter(|_| start.is_none()) {
+        task,
+        mesh: match coarse {
             Some(w) => format!("{nodes} nodes, {} (first {w} nodes)", scheme.name()),
             None => format!("{nodes} nodes, {}", scheme.name()),
         },
@@ -247,9 +269,36 @@ pub fn run_from(study: &LoadedStudy, observer: &mut dyn Observer, start: Option<
             .iter()
             .map(|o| format!("{}, {} Hessian, tol {:e}, max_iter {}", backend_name(o), hessian_name(o), o.tol, o.max_iter))
             .collect(),
-        warnings: problem.warnings.clone(),
+        warnings,
     });
+}
 
+/// What the solver schedule produced.
+pub struct Solved {
+    pub solution: OcpSolution,
+    /// Every iteration of the full-mesh stages.
+    pub log: Vec<Iteration>,
+    pub stages: Vec<StageSummary>,
+    /// The full mesh's transcription (which points are mesh points).
+    pub transcription: Transcription,
+}
+
+/// The study's solver schedule on `problem`, whatever the task: with `coarse`, every stage
+/// first on that many nodes from `guess`, the full mesh then from its result; then `first`
+/// and `[polish]` on the full mesh `tr`, each from the previous stage's result.
+fn solve_schedule(
+    study: &LoadedStudy,
+    problem: &cadence_ocp::Problem,
+    guess: &Trajectory,
+    mut tr: Transcription,
+    first: &SolverOptions,
+    coarse: Option<usize>,
+    observer: &mut dyn Observer,
+) -> Result<Solved, String> {
+    let s = &study.study;
+    let (scheme, nodes) = (s.mesh.scheme, s.mesh.nodes);
+    let mut schedule: Vec<&SolverOptions> = vec![first];
+    schedule.extend(s.polish.as_ref());
     let mut stages = vec![];
     let mut run_stage = |tr: &Transcription, opts: &SolverOptions, mesh: &str, n: usize, observer: &mut dyn Observer, log: Option<&mut Vec<Iteration>>| {
         observer.stage_start(&format!("{mesh}: {n} nodes, {} {} Hessian", backend_name(opts), hessian_name(opts)));
@@ -278,21 +327,64 @@ pub fn run_from(study: &LoadedStudy, observer: &mut dyn Observer, start: Option<
     };
 
     // Mesh continuation: the whole schedule on the coarse mesh seeds the full mesh.
-    if let Some(w) = s.mesh.warm_start_nodes.filter(|_| start.is_none()) {
-        let mut guess: Trajectory = problem.guess.clone();
+    if let Some(w) = coarse {
+        let mut guess: Trajectory = guess.clone();
         for opts in &schedule {
-            let coarse = transcribe(&problem.problem, scheme, w, &guess).map_err(|e| format!("{}: the coarse mesh cannot be set up: {e}", study.path.display()))?;
+            let coarse = transcribe(problem, scheme, w, &guess).map_err(|e| format!("{}: the coarse mesh cannot be set up: {e}", study.path.display()))?;
             guess = run_stage(&coarse, opts, "warm start", w, observer, None).trajectory;
         }
-        tr = transcribe(&problem.problem, scheme, nodes, &guess).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+        tr = transcribe(problem, scheme, nodes, &guess).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
     }
     let mut log = vec![];
     let mut solution = run_stage(&tr, schedule[0], "full mesh", nodes, observer, Some(&mut log));
     for opts in &schedule[1..] {
         // Each later stage starts from the previous stage's result, whatever its status.
-        let next = transcribe(&problem.problem, scheme, nodes, &solution.trajectory).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+        let next = transcribe(problem, scheme, nodes, &solution.trajectory).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
         solution = run_stage(&next, opts, "full mesh", nodes, observer, Some(&mut log));
     }
-    let outputs = problem.outputs(&solution.trajectory, scheme, |p| tr.is_mesh_point(p));
-    Ok(RunResult { problem, solution, outputs, log, stages, build_time_s, overlay })
+    Ok(Solved { solution, log, stages, transcription: tr })
+}
+
+/// What an inverse study produced.
+pub struct InverseRunResult {
+    pub problem: InverseProblem,
+    pub solution: OcpSolution,
+    pub outputs: InverseOutputs,
+    pub log: Vec<Iteration>,
+    pub stages: Vec<StageSummary>,
+    pub build_time_s: f64,
+}
+
+/// One line describing an inverse task.
+pub fn describe_inverse(p: &InverseProblem) -> String {
+    let t = &p.task;
+    let reserves = p.actuators.iter().filter(|a| a.reserve).count();
+    let mut s = format!(
+        "inverse, {:.4} to {:.4} s of {}, {} muscles, {} actuators ({reserves} reserves)",
+        p.initial_time,
+        p.final_time(),
+        t.kinematics.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+        p.model.muscles.len(),
+        p.actuators.len()
+    );
+    if let Some(l) = &t.external_loads {
+        s.push_str(&format!(", external loads {}", l.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default()));
+    }
+    s.push_str(&format!(", minimise {} x integral of the sum of squared controls", t.control_effort_weight));
+    s
+}
+
+/// Build and solve an inverse study (`task.kind = "inverse"`).
+pub fn run_inverse(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<InverseRunResult, String> {
+    let s = &study.study;
+    let Task::Inverse(task) = &s.task else { return Err(format!("{}: not an inverse study", study.path.display())) };
+    let t0 = Instant::now();
+    let loaded = source::load(&s.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
+    let problem = crate::inverse::build(loaded, task).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+    let tr = transcribe_guess(study, &problem.problem, &problem.guess)?;
+    let build_time_s = t0.elapsed().as_secs_f64();
+    announce(study, &problem.model, describe_inverse(&problem), &tr, None, build_time_s, &s.solver, problem.warnings.clone(), observer);
+    let solved = solve_schedule(study, &problem.problem, &problem.guess, tr, &s.solver, None, observer)?;
+    let outputs = problem.outputs(&solved.solution.trajectory, |p| solved.transcription.is_mesh_point(p));
+    Ok(InverseRunResult { problem, solution: solved.solution, outputs, log: solved.log, stages: solved.stages, build_time_s })
 }

@@ -3,7 +3,7 @@
 //! `report.html`).
 
 use super::file::LoadedStudy;
-use super::run::{status_name, RunResult, StageSummary};
+use super::run::{status_name, InverseRunResult, RunResult, StageSummary};
 use crate::cycling::outputs::TrackingFit;
 use cadence_nlp::{Iteration, Timing};
 use cadence_ocp::ProblemSize;
@@ -385,27 +385,136 @@ pub fn write_run(
     extra_names: &[&str],
     extra: impl FnOnce(&Summary) -> Vec<String>,
 ) -> Result<Summary, String> {
+    let files = run_files(dir, extra_names)?;
+    let summary = summary(study, r, case, &files);
+    let extra = extra(&summary);
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| format!("cannot encode summary.json: {e}"))?;
+    let outputs = csv(&r.outputs.labels, &r.outputs.rows);
+    write_files(&files, &r.solution.trajectory, 0.0, &outputs, &r.log, &extra, &json)?;
+    Ok(summary)
+}
+
+/// The output folder's files, named by [`run_files`], then summary.json last (it marks a
+/// finished run): the trajectory (times shifted by `time_offset`) as states.sto and
+/// controls.sto, `outputs` as outputs.csv, the iterations, the extra files.
+fn write_files(files: &[(String, PathBuf)], traj: &cadence_ocp::Trajectory, time_offset: f64, outputs: &str, log: &[Iteration], extra: &[String], json: &str) -> Result<(), String> {
+    let time: Vec<f64> = traj.time.iter().map(|t| t + time_offset).collect();
+    for (k, (name, names, rows)) in [("states", &traj.state_names, &traj.states), ("controls", &traj.control_names, &traj.controls)].into_iter().enumerate() {
+        let table = storage_table(name, &time, names, rows);
+        write_whole(&files[k].1, |tmp| cadence_osim::write_storage(&table, tmp).map_err(|e| e.to_string()))?;
+    }
+    write(&files[2].1, outputs)?;
+    write(&files[3].1, &iterations_csv(log))?;
+    for (k, text) in extra.iter().enumerate().take(files.len() - 5) {
+        write(&files[4 + k].1, text)?;
+    }
+    write(&files[files.len() - 1].1, &(json.to_string() + "\n"))
+}
+
+/// Create `dir`, remove its old summary.json (so that a run killed while writing never leaves
+/// new files under an old summary), and name the run's files in the order [`write_files`]
+/// writes them.
+fn run_files(dir: &Path, extra_names: &[&str]) -> Result<Vec<(String, PathBuf)>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the output folder {}: {e}", dir.display()))?;
-    // summary.json marks a finished run: the old one goes first, so a run killed while writing
-    // never leaves new files under an old summary.
     let _ = std::fs::remove_file(dir.join("summary.json"));
     let mut names: Vec<&str> = vec!["states.sto", "controls.sto", "outputs.csv", "iterations.csv"];
     names.extend(extra_names);
     names.push("summary.json");
-    let files: Vec<(String, PathBuf)> = names.iter().map(|f| (f.to_string(), dir.join(f))).collect();
-    let summary = summary(study, r, case, &files);
-    let traj = &r.solution.trajectory;
-    for (k, (name, names, rows)) in [("states", &traj.state_names, &traj.states), ("controls", &traj.control_names, &traj.controls)].into_iter().enumerate() {
-        let table = storage_table(name, &traj.time, names, rows);
-        write_whole(&files[k].1, |tmp| cadence_osim::write_storage(&table, tmp).map_err(|e| e.to_string()))?;
-    }
-    write(&files[2].1, &csv(&r.outputs.labels, &r.outputs.rows))?;
-    write(&files[3].1, &iterations_csv(&r.log))?;
-    for (k, text) in extra(&summary).iter().enumerate().take(extra_names.len()) {
-        write(&files[4 + k].1, text)?;
-    }
+    Ok(names.iter().map(|f| (f.to_string(), dir.join(f))).collect())
+}
+
+/// `summary.json` of an inverse study: the fields every run has (as in [`Summary`]), then what an
+/// inverse solution means (the actuators' loads, the equilibrium's largest error).
+#[derive(Clone, Debug, Serialize)]
+pub struct InverseSummary {
+    pub cadence_version: &'static str,
+    pub study: String,
+    pub inputs_hash: String,
+    pub status: String,
+    pub status_message: String,
+    pub success: bool,
+    pub iterations: usize,
+    pub solve_time_s: f64,
+    pub stages: Vec<StageSummary>,
+    pub objective: f64,
+    pub terms: BTreeMap<String, f64>,
+    pub term_groups: BTreeMap<String, f64>,
+    /// Data time of the first and last mesh point (s).
+    pub initial_time: f64,
+    pub final_time: f64,
+    /// Per actuator (the model's coordinate actuators, then the reserves): peak and RMS load.
+    pub actuators: Vec<crate::inverse::outputs::ActuatorLoad>,
+    /// Largest `|applied - required|` generalised force over the mesh points (N m or N).
+    pub max_equilibrium_error: f64,
+    pub max_violation: f64,
+    pub worst_constraint: String,
+    pub build_time_s: f64,
+    pub timing: TimingJson,
+    pub problem_size: ProblemSize,
+    pub model: String,
+    pub task: String,
+    pub scheme: String,
+    pub nodes: usize,
+    pub solver_backend: String,
+    pub hessian: String,
+    pub cores: usize,
+    pub warnings: Vec<String>,
+    pub last_evaluation_error: Option<String>,
+    pub files: BTreeMap<String, String>,
+}
+
+/// Write an inverse run's files into `dir` (as [`write_run`]): states.sto (activations),
+/// controls.sto (excitations, actuator controls), outputs.csv (tendon forces, actuator loads),
+/// iterations.csv, the `extra` files, summary.json. Times are the data's.
+pub fn write_inverse_run(
+    dir: &Path,
+    study: &LoadedStudy,
+    r: &InverseRunResult,
+    extra_names: &[&str],
+    extra: impl FnOnce(&InverseSummary) -> Vec<String>,
+) -> Result<InverseSummary, String> {
+    let files = run_files(dir, extra_names)?;
+    let sol = &r.solution;
+    let s = &study.study;
+    let last = s.polish.as_ref().unwrap_or(&s.solver);
+    let full: Vec<&StageSummary> = r.stages.iter().filter(|st| st.mesh == "full mesh").collect();
+    let summary = InverseSummary {
+        cadence_version: env!("CARGO_PKG_VERSION"),
+        study: study_path(study),
+        inputs_hash: inputs_hash(study),
+        status: status_name(&sol.status),
+        status_message: sol.status.describe(),
+        success: sol.status.is_success(),
+        iterations: full.iter().map(|st| st.iterations).sum(),
+        solve_time_s: full.iter().map(|st| st.solve_time_s).sum(),
+        stages: r.stages.clone(),
+        objective: sol.objective,
+        terms: sol.terms.iter().cloned().collect(),
+        term_groups: group_terms(&sol.terms).into_iter().map(|(n, v, _)| (n, v)).collect(),
+        initial_time: r.problem.initial_time,
+        final_time: r.problem.final_time(),
+        actuators: r.outputs.actuators.clone(),
+        max_equilibrium_error: r.outputs.max_equilibrium_error,
+        max_violation: sol.max_violation,
+        worst_constraint: sol.worst_constraint.clone(),
+        build_time_s: r.build_time_s,
+        timing: (&sol.timing).into(),
+        problem_size: sol.size,
+        model: s.model.describe(),
+        task: s.task.kind_name().to_string(),
+        scheme: s.mesh.scheme.name().to_string(),
+        nodes: s.mesh.nodes,
+        solver_backend: format!("{:?}", sol.nlp.backend).to_lowercase(),
+        hessian: format!("{:?}", last.hessian).to_lowercase(),
+        cores: cores(),
+        warnings: r.problem.warnings.iter().chain(&sol.nlp.warnings).cloned().collect(),
+        last_evaluation_error: sol.nlp.last_eval_error.clone(),
+        files: files.iter().map(|(k, p)| (k.clone(), p.display().to_string())).collect(),
+    };
+    let extra = extra(&summary);
     let json = serde_json::to_string_pretty(&summary).map_err(|e| format!("cannot encode summary.json: {e}"))?;
-    write(&files[files.len() - 1].1, &(json + "\n"))?;
+    let outputs = csv(&r.outputs.labels, &r.outputs.rows);
+    write_files(&files, &sol.trajectory, r.problem.initial_time, &outputs, &r.log, &extra, &json)?;
     Ok(summary)
 }
 

@@ -1,0 +1,303 @@
+//! The inverse task (`[task] kind = "inverse"`, the problem Moco's `MocoInverse` solves): the
+//! motion is given, and the muscle excitations and activations and the actuator controls that
+//! produce it with least effort are found.
+//!
+//! - [`prescribed`]: the coordinates splined from a table, external loads, and what follows at
+//!   each instant (inverse dynamics, muscle lengths, speeds and moment arms), computed once;
+//! - [`balance`]: the equilibrium of one coordinate, the only block that couples muscles;
+//! - [`outputs`]: muscle forces and actuator loads of a solution, and its summary.
+//!
+//! With the kinematics prescribed every collocation point is independent of the others except
+//! through activation dynamics, and the equilibrium is linear in the unknowns (rigid tendons:
+//! tendon force is linear in activation), so the NLP is a smooth, nearly quadratic problem.
+
+pub mod balance;
+pub mod outputs;
+pub mod prescribed;
+
+use crate::formulation::blocks::activation::ActivationBlock;
+use crate::source::LoadedModel;
+use balance::{Balance, BalanceInput};
+use cadence_model::force::ForceElement;
+use cadence_model::model::Model;
+use cadence_ocp::blocks::PowerSum;
+use cadence_ocp::{Cost, CostKind, Duration, Dynamics, PathConstraint, PathPart, Points, Problem, Term, Trajectory, VarRef, VarSpec};
+use prescribed::{AppliedLoads, Prescribed, PrescribedMotion};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// `[task]` of `kind = "inverse"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InverseTask {
+    /// Coordinate values over time (`.sto`/`.mot`, OpenSim names or `/jointset/<joint>/<name>/value`
+    /// columns; degrees converted when `inDegrees=yes`). Other columns are ignored (Moco's
+    /// `kinematics_allow_extra_columns`).
+    pub kinematics: PathBuf,
+    /// An OpenSim ExternalLoads `.xml` (its data file beside it), applied to the bodies it names.
+    pub external_loads: Option<PathBuf>,
+    /// Solve over `[initial_time, final_time]` (s) of the kinematics; unset: the whole table.
+    pub initial_time: Option<f64>,
+    pub final_time: Option<f64>,
+    /// Add a coordinate actuator with this optimal force (N m or N) to every independent
+    /// coordinate that has none (Moco's `ModOpAddReserves`); unset: no reserves.
+    pub reserves_optimal_force: Option<f64>,
+    /// Bound on the reserves' controls (`[-b, b]`; unset: unbounded, as Moco's default).
+    pub reserves_max_control: Option<f64>,
+    /// Weight of `integral of sum of squared controls` (excitations and actuator controls; Moco's
+    /// `MocoControlGoal` with exponent 2).
+    pub control_effort_weight: f64,
+    /// Excitation and activation bounds of every muscle.
+    pub excitation_bounds: [f64; 2],
+    pub activation_bounds: [f64; 2],
+}
+
+impl Default for InverseTask {
+    fn default() -> Self {
+        InverseTask {
+            kinematics: PathBuf::new(),
+            external_loads: None,
+            initial_time: None,
+            final_time: None,
+            reserves_optimal_force: None,
+            reserves_max_control: None,
+            control_effort_weight: 1.0,
+            excitation_bounds: [0.0, 1.0],
+            activation_bounds: [0.0, 1.0],
+        }
+    }
+}
+
+impl InverseTask {
+    /// Range checks (messages start with the key).
+    pub fn validate(&self) -> Result<(), String> {
+        if self.kinematics.as_os_str().is_empty() {
+            return Err("task.kinematics is missing: an inverse task needs the coordinates over time (a .sto or .mot file)".into());
+        }
+        if let (Some(a), Some(b)) = (self.initial_time, self.final_time) {
+            if !(a.is_finite() && b.is_finite() && b > a) {
+                return Err(format!("task.final_time = {b} must be after task.initial_time = {a}"));
+            }
+        }
+        if let Some(f) = self.reserves_optimal_force.filter(|f| !(f.is_finite() && *f > 0.0)) {
+            return Err(format!("task.reserves_optimal_force = {f} is out of range: expected a positive number"));
+        }
+        if let Some(b) = self.reserves_max_control.filter(|b| !(*b > 0.0)) {
+            return Err(format!("task.reserves_max_control = {b} is out of range: expected a positive number"));
+        }
+        if self.reserves_max_control.is_some() && self.reserves_optimal_force.is_none() {
+            return Err("task.reserves_max_control bounds the reserves: set task.reserves_optimal_force to add them".into());
+        }
+        if !(self.control_effort_weight.is_finite() && self.control_effort_weight > 0.0) {
+            return Err(format!("task.control_effort_weight = {} is out of range: expected a positive number", self.control_effort_weight));
+        }
+        for (key, [lo, hi]) in [("task.excitation_bounds", self.excitation_bounds), ("task.activation_bounds", self.activation_bounds)] {
+            if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi && hi <= 1.0) {
+                return Err(format!("{key} = [{lo}, {hi}] is out of range: expected 0 <= lower < upper <= 1"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// An actuator the inverse problem drives: a coordinate actuator of the model or a reserve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InverseActuator {
+    pub name: String,
+    pub coordinate: usize,
+    pub optimal_force: f64,
+    pub control_bounds: [f64; 2],
+    /// Added by `task.reserves_optimal_force`, not in the model.
+    pub reserve: bool,
+}
+
+/// The inverse problem built for a model.
+pub struct InverseProblem {
+    pub model: Arc<Model>,
+    pub osim: Option<cadence_osim::OsimModel>,
+    pub task: InverseTask,
+    pub prescribed: Arc<Prescribed>,
+    pub actuators: Vec<InverseActuator>,
+    pub problem: Problem,
+    pub guess: Trajectory,
+    /// Data time of the problem's time 0.
+    pub initial_time: f64,
+    pub warnings: Vec<String>,
+    /// Per muscle: (excitation control, activation state).
+    pub muscle_vars: Vec<(usize, usize)>,
+    /// Per actuator, its control.
+    pub actuator_controls: Vec<usize>,
+}
+
+impl InverseProblem {
+    /// Data time of the problem's end.
+    pub fn final_time(&self) -> f64 {
+        match self.problem.duration {
+            Duration::Fixed(d) => self.initial_time + d,
+            Duration::Free { guess, .. } => self.initial_time + guess,
+        }
+    }
+}
+
+/// The actuators: the model's coordinate actuators, then one reserve per independent coordinate
+/// without one (with `task.reserves_optimal_force`).
+fn actuators(model: &Model, rows: &prescribed::Rows, task: &InverseTask) -> Result<Vec<InverseActuator>, String> {
+    let mb = &model.multibody;
+    let mut out = vec![];
+    for f in &model.forces {
+        match f {
+            ForceElement::CoordinateActuator(a) if a.activation.is_none() => {
+                if rows.row_of[a.coordinate].is_none() {
+                    return Err(format!("actuator '{}' drives '{}', a coordinate set by a coupler constraint", a.name, mb.coordinates[a.coordinate].name));
+                }
+                out.push(InverseActuator { name: a.name.clone(), coordinate: a.coordinate, optimal_force: a.optimal_force, control_bounds: a.control_range, reserve: false });
+            }
+            f if f.is_actuator() => {
+                return Err(format!("the inverse task drives coordinate actuators only; '{}' is another kind of actuator", f.name()));
+            }
+            _ => {}
+        }
+    }
+    if let Some(force) = task.reserves_optimal_force {
+        let b = task.reserves_max_control.unwrap_or(f64::INFINITY);
+        for &c in &rows.coordinates {
+            if out.iter().any(|a| a.coordinate == c) {
+                continue;
+            }
+            let name = format!("reserve_{}", mb.coordinates[c].name);
+            out.push(InverseActuator { name, coordinate: c, optimal_force: force, control_bounds: [-b, b], reserve: true });
+        }
+    }
+    Ok(out)
+}
+
+/// The kinematics table's columns in model coordinate order (`None` for a coordinate it lacks).
+fn kinematics_columns(loaded: &LoadedModel, table: &cadence_osim::Table, model: &Model) -> Result<Vec<Option<Vec<f64>>>, String> {
+    let mb = &model.multibody;
+    let osim = loaded.osim.as_ref();
+    let mut cols = vec![];
+    for (c, coord) in mb.coordinates.iter().enumerate() {
+        let mut names = vec![coord.name.clone()];
+        if let Some(o) = osim {
+            names.push(format!("/jointset/{}/{}/value", o.coordinates[c].joint, coord.name));
+        }
+        let col = names.iter().find_map(|n| table.column(n)).map(|v| {
+            let rotational = matches!(coord.motion, cadence_model::multibody::Motion::Rotation);
+            v.iter().map(|x| if table.in_degrees && rotational { x.to_radians() } else { *x }).collect::<Vec<f64>>()
+        });
+        cols.push(col);
+    }
+    Ok(cols)
+}
+
+/// Build the inverse problem for `task` on a loaded model.
+pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, String> {
+    task.validate()?;
+    let mut warnings: Vec<String> = match &loaded.osim {
+        Some(o) => o.report.unsupported.iter().map(|n| format!("unsupported: {n}")).chain(o.report.warnings.iter().map(|n| n.to_string())).collect(),
+        None => vec![],
+    };
+    let model = &loaded.model;
+    if !model.constraints.is_empty() || !model.welds.is_empty() || model.crank.is_some() {
+        return Err("the inverse task takes models whose only constraints are coordinate couplers (this one has point or weld constraints, or a crank)".into());
+    }
+    if let Some(m) = model.muscles.iter().find(|m| m.compliant()) {
+        return Err(format!("muscle '{}' has a compliant tendon; the inverse task needs rigid tendons so far (model.rigid_tendons = true)", m.name));
+    }
+    let table = cadence_osim::read_storage(&task.kinematics).map_err(|e| e.to_string())?;
+    let columns = kinematics_columns(&loaded, &table, model)?;
+    let motion = PrescribedMotion::new(model, &table.time, columns).map_err(|e| format!("{}: {e}", task.kinematics.display()))?;
+    let [t_first, t_last] = motion.time_range;
+    let t0 = task.initial_time.unwrap_or(t_first);
+    let t1 = task.final_time.unwrap_or(t_last);
+    if !(t0 >= t_first && t1 <= t_last && t1 > t0) {
+        return Err(format!("task.initial_time / task.final_time = [{t0}, {t1}] s must lie inside the kinematics' time range [{t_first}, {t_last}] s"));
+    }
+    if !motion.missing.is_empty() {
+        warnings.push(format!("the kinematics have no column for {}: held at their default values", motion.missing.join(", ")));
+    }
+    let loads = match &task.external_loads {
+        Some(p) => {
+            let l = cadence_osim::read_external_loads(p).map_err(|e| e.to_string())?;
+            let [a, b] = l.time_range();
+            if !(a <= t0 && b >= t1) {
+                return Err(format!("{}: the force data cover [{a}, {b}] s, not the whole solve [{t0}, {t1}] s", l.data_file.display()));
+            }
+            Some(AppliedLoads::new(model, l)?)
+        }
+        None => None,
+    };
+    let model = Arc::new(loaded.model.clone());
+    let prescribed = Arc::new(Prescribed::new(model.clone(), motion, loads, t0));
+    let acts = actuators(&model, &prescribed.rows, task)?;
+
+    let mut problem = Problem::new(Duration::Fixed(t1 - t0));
+    let mut muscle_vars = vec![];
+    for m in &model.muscles {
+        let e = problem.add_control(VarSpec::new(format!("{}_excitation", m.name), task.excitation_bounds[0], task.excitation_bounds[1]));
+        let a = problem.add_state(VarSpec::new(format!("{}_activation", m.name), task.activation_bounds[0], task.activation_bounds[1]));
+        muscle_vars.push((e, a));
+    }
+    let actuator_controls: Vec<usize> = acts.iter().map(|a| problem.add_control(VarSpec::new(a.name.clone(), a.control_bounds[0], a.control_bounds[1]))).collect();
+    for (k, &(e, a)) in muscle_vars.iter().enumerate() {
+        let block = Arc::new(ActivationBlock { model: model.clone(), muscle: k });
+        problem.dynamics.push(Dynamics { term: Term::new(format!("activation {}", model.muscles[k].name), block, vec![VarRef::Control(e), VarRef::State(a)]), states: vec![a] });
+    }
+    // One equilibrium row per independent coordinate: what its actuators and the muscles
+    // spanning it apply equals what the motion requires.
+    let rows = &prescribed.rows;
+    let mut parts = vec![];
+    for (r, &c) in rows.coordinates.iter().enumerate() {
+        let mut inputs = vec![];
+        let mut vars = vec![];
+        for (k, a) in acts.iter().enumerate().filter(|(_, a)| a.coordinate == c) {
+            inputs.push(BalanceInput::Actuator { optimal_force: a.optimal_force });
+            vars.push(VarRef::Control(actuator_controls[k]));
+        }
+        for (m, spanned) in prescribed.spanned_rows.iter().enumerate() {
+            if spanned.contains(&r) {
+                inputs.push(BalanceInput::Muscle(m));
+                vars.push(VarRef::State(muscle_vars[m].1));
+            }
+        }
+        let name = &model.multibody.coordinates[c].name;
+        if inputs.is_empty() {
+            return Err(format!("coordinate '{name}' has no muscle and no actuator to move it: add reserves (task.reserves_optimal_force)"));
+        }
+        let affine = inputs.iter().all(|i| !matches!(i, BalanceInput::Muscle(m) if !Balance::is_affine(&model, *m)));
+        let block = Arc::new(Balance { model: model.clone(), row: r, inputs, affine });
+        let (pre, b) = (prescribed.clone(), block.clone());
+        let params: cadence_ocp::ParamFn = Arc::new(move |t| b.params(&pre, t));
+        parts.push(PathPart { term: Term::new(format!("equilibrium {name}"), block, vars).with_params(params), rows: vec![r], coef: 1.0 });
+    }
+    let n = rows.coordinates.len();
+    problem.path.push(PathConstraint { name: "equilibrium".into(), parts, lower: vec![0.0; n], upper: vec![0.0; n], points: Points::All, scale: 1.0 });
+    // Effort: every control squared, one term each (Moco's MocoControlGoal, exponent 2).
+    let square = Arc::new(PowerSum { n: 1, exponent: 2.0 });
+    for (i, c) in problem.controls.clone().iter().enumerate() {
+        problem.costs.push(Cost { term: Term::new(format!("effort {}", c.name), square.clone(), vec![VarRef::Control(i)]), weight: task.control_effort_weight, kind: CostKind::Integral });
+    }
+    problem.validate()?;
+    // Check that every instant can be evaluated before anything is solved (the ends at least;
+    // the transcription evaluates every collocation point).
+    for t in [0.0, t1 - t0] {
+        prescribed.at(t)?;
+    }
+    let guess = flat_guess(&problem, t1 - t0, task);
+    let LoadedModel { osim, .. } = loaded;
+    Ok(InverseProblem { model, osim, task: task.clone(), prescribed, actuators: acts, problem, guess, initial_time: t0, warnings, muscle_vars, actuator_controls })
+}
+
+/// Every activation and excitation at 0.1 (within bounds), actuator controls at 0.
+fn flat_guess(problem: &Problem, duration: f64, task: &InverseTask) -> Trajectory {
+    let n = 11;
+    let time: Vec<f64> = (0..n).map(|i| duration * i as f64 / (n - 1) as f64).collect();
+    let clamp = |v: f64, b: [f64; 2]| v.clamp(b[0], b[1]);
+    let states = vec![problem.states.iter().map(|_| clamp(0.1, task.activation_bounds)).collect::<Vec<f64>>(); n];
+    let controls = vec![
+        problem.controls.iter().map(|c| if c.name.ends_with("_excitation") { clamp(0.1, task.excitation_bounds) } else { 0.0f64.clamp(c.lower, c.upper) }).collect::<Vec<f64>>();
+        n
+    ];
+    Trajectory::for_problem(problem, time, states, controls)
+}
