@@ -39,6 +39,8 @@ fn moco_inverse_walking_converges() {
     println!("build {:.2} s, {:?}", t.elapsed().as_secs_f64(), tr.size());
     let mut opts = SolverOptions { tol: 1e-3, constr_viol_tol: 1e-3, max_iter: 500, ..Default::default() };
     if std::env::var("BK").as_deref() == Ok("pounce") { opts.backend = cadence_nlp::Backend::Pounce; }
+    if let Ok(p) = std::env::var("PL") { opts.print_level = p.parse().unwrap(); }
+    if let Ok(p) = std::env::var("MU") { opts.mu_init = Some(p.parse().unwrap()); }
     let sol = tr.solve(&opts, &mut |it| {
         println!("{:4} {:12.6e} {:9.2e} {:9.2e} {:7.2}s", it.iter, it.objective, it.inf_pr, it.inf_du, it.elapsed_s);
         true

@@ -115,7 +115,7 @@ fn run(args: &Args) -> Result<(), String> {
     for &n_nodes in &nodes {
         study.study.mesh.nodes = n_nodes;
         let t = Instant::now();
-        let (_problem, tr) = cadence_studies::study::run::build(&study)?;
+        let tr = cadence_studies::study::run::build_transcription(&study)?;
         let build_s = t.elapsed().as_secs_f64();
         let nlp = &tr.nlp;
         let (nv, nc) = (nlp.n_vars(), nlp.n_cons());

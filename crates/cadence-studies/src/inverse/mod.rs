@@ -12,6 +12,7 @@
 //! tendon force is linear in activation), so the NLP is a smooth, nearly quadratic problem.
 
 pub mod balance;
+pub mod guess;
 pub mod outputs;
 pub mod prescribed;
 
@@ -51,6 +52,18 @@ pub struct InverseTask {
     /// Excitation and activation bounds of every muscle.
     pub excitation_bounds: [f64; 2],
     pub activation_bounds: [f64; 2],
+    /// Where the solver starts: `static-optimization` (each instant's least-squares muscle
+    /// solution, [`guess`]) or `flat` (every activation and excitation 0.1, actuators 0).
+    pub guess: InverseGuess,
+}
+
+/// `task.guess` of an inverse task.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InverseGuess {
+    #[default]
+    StaticOptimization,
+    Flat,
 }
 
 impl Default for InverseTask {
@@ -65,6 +78,7 @@ impl Default for InverseTask {
             control_effort_weight: 1.0,
             excitation_bounds: [0.0, 1.0],
             activation_bounds: [0.0, 1.0],
+            guess: InverseGuess::default(),
         }
     }
 }
@@ -284,10 +298,22 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
     for t in [0.0, t1 - t0] {
         prescribed.at(t)?;
     }
-    let guess = flat_guess(&problem, t1 - t0, task);
+    let guess = match task.guess {
+        InverseGuess::Flat => flat_guess(&problem, t1 - t0, task),
+        InverseGuess::StaticOptimization => {
+            // Every 5 ms (the transcription interpolates it onto the mesh).
+            let n = ((t1 - t0) / GUESS_STEP_S).ceil() as usize + 1;
+            let times: Vec<f64> = (0..n).map(|i| (t1 - t0) * i as f64 / (n - 1) as f64).collect();
+            guess::static_optimization(&problem, &prescribed, &acts, &muscle_vars, &actuator_controls, task.activation_bounds, &times)
+                .ok_or("the static-optimisation guess could not evaluate every instant")?
+        }
+    };
     let LoadedModel { osim, .. } = loaded;
     Ok(InverseProblem { model, osim, task: task.clone(), prescribed, actuators: acts, problem, guess, initial_time: t0, warnings, muscle_vars, actuator_controls })
 }
+
+/// Spacing of the static-optimisation guess (s).
+const GUESS_STEP_S: f64 = 0.005;
 
 /// Every activation and excitation at 0.1 (within bounds), actuator controls at 0.
 fn flat_guess(problem: &Problem, duration: f64, task: &InverseTask) -> Trajectory {

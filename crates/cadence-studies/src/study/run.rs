@@ -139,6 +139,19 @@ pub fn build(study: &LoadedStudy) -> Result<(CyclingProblem, Transcription), Str
     Ok((problem, tr))
 }
 
+/// Any study's problem on its mesh from its guess, whatever the task (for tools that only look
+/// at the NLP, such as `kkt-bench`).
+pub fn build_transcription(study: &LoadedStudy) -> Result<Transcription, String> {
+    match &study.study.task {
+        Task::Cycling(_) => Ok(build(study)?.1),
+        Task::Inverse(task) => {
+            let loaded = source::load(&study.study.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
+            let p = crate::inverse::build(loaded, task).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+            transcribe_guess(study, &p.problem, &p.guess)
+        }
+    }
+}
+
 /// The model and the problem (with the task's guess), not yet transcribed.
 pub fn build_problem(study: &LoadedStudy) -> Result<CyclingProblem, String> {
     let s = &study.study;

@@ -1,0 +1,111 @@
+//! The inverse problem's initial guess: static optimisation at each instant (activation
+//! dynamics ignored, excitation = activation). Each instant is a least-norm problem,
+//! `min sum a^2 + sum u^2` subject to the equilibrium `A [a; u] = b`, solved in closed form,
+//! `x = A^T (A A^T)^-1 b`; activations that leave their bounds are held at the bound and the
+//! rest solved again (a few passes). The solver then starts close to the optimum instead of
+//! from a flat guess.
+
+use super::prescribed::Prescribed;
+use super::InverseActuator;
+use cadence_model::multibody::solve_dense;
+use cadence_ocp::{Problem, Trajectory};
+
+/// Rounds of holding activations at their bounds.
+const PASSES: usize = 4;
+
+/// Static optimisation at `times` (problem time); `None` where an instant cannot be evaluated.
+#[allow(clippy::too_many_arguments)]
+pub fn static_optimization(
+    problem: &Problem,
+    pre: &Prescribed,
+    actuators: &[InverseActuator],
+    muscle_vars: &[(usize, usize)],
+    actuator_controls: &[usize],
+    activation_bounds: [f64; 2],
+    times: &[f64],
+) -> Option<Trajectory> {
+    let model = &pre.model;
+    let rows = &pre.rows;
+    let (nm, na, nr) = (model.muscles.len(), actuators.len(), rows.coordinates.len());
+    let mut states = vec![];
+    let mut controls = vec![];
+    for &t in times {
+        let p = pre.at(t).ok()?;
+        // Equilibrium per row: sum_m (f0_m + s_m a_m) r_m + sum_k F_k u_k = required.
+        let mut b = p.required.clone();
+        let mut cols: Vec<Vec<f64>> = vec![vec![0.0; nr]; nm + na];
+        for (m, mp) in p.muscles.iter().enumerate() {
+            let muscle = &model.muscles[m];
+            let f0 = muscle.rigid(0.0, mp.length, mp.lengthening_speed).tendon_force;
+            let f1 = muscle.rigid(1.0, mp.length, mp.lengthening_speed).tendon_force;
+            for &r in &pre.spanned_rows[m] {
+                b[r] -= f0 * mp.moment_arms[r];
+                cols[m][r] = (f1 - f0) * mp.moment_arms[r];
+            }
+        }
+        for (k, a) in actuators.iter().enumerate() {
+            if let Some(r) = rows.row_of[a.coordinate] {
+                cols[nm + k][r] = a.optimal_force;
+            }
+        }
+        // `held[m]`: activation m held at this value.
+        let mut held: Vec<Option<f64>> = vec![None; nm];
+        let mut x = vec![0.0; nm + na];
+        for _ in 0..PASSES {
+            let mut rhs = b.clone();
+            for (m, h) in held.iter().enumerate() {
+                if let Some(v) = h {
+                    rhs.iter_mut().zip(&cols[m]).for_each(|(y, c)| *y -= c * v);
+                }
+            }
+            let free: Vec<usize> = (0..nm + na).filter(|&j| j >= nm || held[j].is_none()).collect();
+            // A A^T over the free columns, regularised slightly for rows nothing free spans.
+            let mut aat = vec![vec![0.0; nr]; nr];
+            for &j in &free {
+                let c = &cols[j];
+                for (r1, row) in aat.iter_mut().enumerate() {
+                    if c[r1] == 0.0 {
+                        continue;
+                    }
+                    for (r2, v) in row.iter_mut().enumerate() {
+                        *v += c[r1] * c[r2];
+                    }
+                }
+            }
+            for (r, row) in aat.iter_mut().enumerate() {
+                row[r] += 1e-9;
+            }
+            let mut y = rhs;
+            solve_dense(&mut aat, &mut y);
+            for j in 0..nm + na {
+                x[j] = match held.get(j).copied().flatten() {
+                    Some(v) => v,
+                    None => cols[j].iter().zip(&y).map(|(c, y)| c * y).sum(),
+                };
+            }
+            let mut changed = false;
+            for m in 0..nm {
+                if held[m].is_none() && !(activation_bounds[0]..=activation_bounds[1]).contains(&x[m]) {
+                    held[m] = Some(x[m].clamp(activation_bounds[0], activation_bounds[1]));
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let mut s = vec![0.0; problem.states.len()];
+        let mut u = vec![0.0; problem.controls.len()];
+        for (m, &(e, a)) in muscle_vars.iter().enumerate() {
+            let v = x[m].clamp(activation_bounds[0], activation_bounds[1]);
+            s[a] = v;
+            u[e] = v.clamp(problem.controls[e].lower, problem.controls[e].upper);
+        }
+        for (k, &c) in actuator_controls.iter().enumerate() {
+            u[c] = x[nm + k].clamp(problem.controls[c].lower, problem.controls[c].upper);
+        }
+        states.push(s);
+        controls.push(u);
+    }
+    Some(Trajectory::for_problem(problem, times.to_vec(), states, controls))
+}
