@@ -74,6 +74,10 @@ pub struct ModelEdits {
     /// Widen every DeGrooteFregly2016 muscle's active force-length curve by this factor (>= 1;
     /// Moco's `ModOpScaleActiveFiberForceCurveWidthDGF`).
     pub active_force_width_scale: Option<f64>,
+    /// Joints whose coordinates are locked at their default values (Moco's
+    /// `ModOpReplaceJointsWithWelds`: for a task that holds locked coordinates fixed, a locked
+    /// joint and a weld give the same motion and the same loads on every other coordinate).
+    pub weld_joints: Vec<String>,
 }
 
 /// `[model.move_joint]`: a translation added to a joint's location in its parent body's frame
@@ -184,6 +188,16 @@ pub fn apply_edits(model: &mut Model, edits: &ModelEdits) -> Result<(), String> 
             if let Some(w) = edits.active_force_width_scale {
                 d.active_force_width_scale = w;
             }
+        }
+    }
+    for name in &edits.weld_joints {
+        let mb = &mut model.multibody;
+        let j = mb.joints.iter().position(|j| &j.name == name).ok_or_else(|| {
+            let names: Vec<&str> = mb.joints.iter().map(|j| j.name.as_str()).collect();
+            format!("model.weld_joints: the model has no joint '{name}' (it has {})", names.join(", "))
+        })?;
+        for c in mb.coordinates.iter_mut().filter(|c| c.joint == j) {
+            c.locked = true;
         }
     }
     if let Some(mv) = &edits.move_joint {

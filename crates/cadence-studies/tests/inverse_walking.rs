@@ -1,10 +1,9 @@
-//! Moco's exampleMocoInverse problem on the shared 3-D walking model (80 muscles, GRFs): the
-//! inverse task converges on the default build, the reserves stay small, the equilibrium holds.
+//! Moco 4.6's exampleMocoInverse on the shared 3-D walking model (80 muscles, GRFs), read from
+//! `examples/inverse3d/walking.toml`: the inverse task converges on the default build, the
+//! residuals and reserves stay small, and the equilibrium holds at every mesh point.
 
-use cadence_nlp::{SolverOptions, Status};
-use cadence_ocp::{transcribe, Scheme};
-use cadence_studies::inverse::{self, InverseTask};
-use cadence_studies::source::{self, ModelEdits, ModelSource, ModelSpec, MuscleChoice, OsimFile};
+use cadence_nlp::Status;
+use cadence_studies::study::{self, run};
 use std::path::PathBuf;
 
 fn data() -> Option<PathBuf> {
@@ -20,37 +19,30 @@ fn data() -> Option<PathBuf> {
 #[test]
 fn moco_inverse_walking_converges() {
     let Some(d) = data() else { return };
-    let spec = ModelSpec {
-        source: ModelSource::Osim(OsimFile { file: d.join("subject_walk_scaled.osim"), wrap: Default::default() }),
-        edits: ModelEdits { muscles: MuscleChoice::Degroote, rigid_tendons: true, ignore_passive_fiber_forces: true, active_force_width_scale: Some(1.5), ..Default::default() },
-    };
-    let loaded = source::load(&spec).unwrap();
-    let task = InverseTask {
-        kinematics: d.join("coordinates.sto"),
-        external_loads: Some(d.join("grf_walk.xml")),
-        initial_time: Some(0.48),
-        final_time: Some(1.61),
-        reserves_optimal_force: Some(1.0),
-        ..Default::default()
-    };
-    let t = std::time::Instant::now();
-    let p = inverse::build(loaded, &task).unwrap();
-    let tr = transcribe(&p.problem, Scheme::HermiteSimpson, 58, &p.guess).unwrap();
-    println!("build {:.2} s, {:?}", t.elapsed().as_secs_f64(), tr.size());
-    let mut opts = SolverOptions { tol: 1e-3, constr_viol_tol: 1e-3, max_iter: 500, ..Default::default() };
-    if std::env::var("BK").as_deref() == Ok("pounce") { opts.backend = cadence_nlp::Backend::Pounce; }
-    if let Ok(p) = std::env::var("PL") { opts.print_level = p.parse().unwrap(); }
-    if let Ok(p) = std::env::var("MU") { opts.mu_init = Some(p.parse().unwrap()); }
-    let sol = tr.solve(&opts, &mut |it| {
-        println!("{:4} {:12.6e} {:9.2e} {:9.2e} {:7.2}s", it.iter, it.objective, it.inf_pr, it.inf_du, it.elapsed_s);
-        true
-    });
-    println!("{:?} {} it, objective {:.6}, {:.2} s", sol.status, sol.iterations, sol.objective, sol.timing.total_s);
-    println!("{:?}", sol.timing);
-    let out = p.outputs(&sol.trajectory, |i| tr.is_mesh_point(i));
-    for a in &out.actuators {
-        println!("{:32} peak {:9.3} rms {:9.3}", a.name, a.peak, a.rms);
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d/walking.toml");
+    let loaded = study::load(&file, Some(&d)).unwrap();
+    let r = run::run_inverse(&loaded, &mut run::Quiet).unwrap();
+    let sol = &r.solution;
+    println!("{:?} {} it, objective {:.6}, {:.2} s, {:?}", sol.status, sol.iterations, sol.objective, sol.timing.total_s, sol.size);
+    for a in &r.outputs.actuators {
+        println!("{:32} peak {:9.4} rms {:9.4}", a.name, a.peak, a.rms);
     }
-    println!("max equilibrium error {:.3e}", out.max_equilibrium_error);
-    assert!(matches!(sol.status, Status::Optimal | Status::Acceptable), "{:?}", sol.status);
+    assert!(matches!(sol.status, Status::Optimal), "{:?}", sol.status);
+    // Moco's problem, variable for variable except its two coupler multipliers per point (the
+    // couplers are projected out here): 115 points x (80 activations + 80 excitations + 29
+    // actuator controls).
+    assert_eq!(sol.size.variables, 115 * (80 + 80 + 29));
+    // Equilibrium at every mesh point, to the solver's tolerance on the defects' scale.
+    assert!(r.outputs.max_equilibrium_error < 1e-6, "{}", r.outputs.max_equilibrium_error);
+    // The pelvis residuals stay inside their bounds (|u| <= 1 with 250 N m / 50 N) and the
+    // reserves small: the muscles make the motion.
+    for a in &r.outputs.actuators {
+        if a.name.starts_with("reserve_") {
+            assert!(a.peak < 1.0, "{} peaks at {}", a.name, a.peak);
+        }
+    }
+    // Moco 4.6 on the same problem with function-based paths: 1.66585 (tools/bench); the
+    // geometry paths used here differ from those polynomial fits, so the objective is close,
+    // not equal (docs/inverse.md).
+    assert!((sol.objective - 1.66585).abs() < 0.1 * 1.66585, "objective {}", sol.objective);
 }

@@ -41,6 +41,9 @@ pub struct InverseTask {
     /// Solve over `[initial_time, final_time]` (s) of the kinematics; unset: the whole table.
     pub initial_time: Option<f64>,
     pub final_time: Option<f64>,
+    /// Residual actuators on the coordinates of the joints to ground (`[task.residuals]`, Moco's
+    /// `ModOpAddResiduals`); they come before the reserves, which then skip those coordinates.
+    pub residuals: Option<Residuals>,
     /// Add a coordinate actuator with this optimal force (N m or N) to every independent
     /// coordinate that has none (Moco's `ModOpAddReserves`); unset: no reserves.
     pub reserves_optimal_force: Option<f64>,
@@ -49,12 +52,29 @@ pub struct InverseTask {
     /// Weight of `integral of sum of squared controls` (excitations and actuator controls; Moco's
     /// `MocoControlGoal` with exponent 2).
     pub control_effort_weight: f64,
-    /// Excitation and activation bounds of every muscle.
+    /// Excitation and activation bounds of every muscle (Moco: `[0.01, 1]`, activations bounded
+    /// as the excitations).
     pub excitation_bounds: [f64; 2],
     pub activation_bounds: [f64; 2],
+    /// Constrain each muscle's initial activation to its initial excitation (MocoInverse's
+    /// `MocoInitialActivationGoal`, an endpoint constraint), so the solve does not start from an
+    /// arbitrary activation.
+    pub initial_activation_from_excitation: bool,
     /// Where the solver starts: `static-optimization` (each instant's least-squares muscle
     /// solution, [`guess`]) or `flat` (every activation and excitation 0.1, actuators 0).
     pub guess: InverseGuess,
+}
+
+/// `[task.residuals]`: Moco's `ModOpAddResiduals(rotational, translational, bound)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Residuals {
+    /// N m.
+    pub rotational_optimal_force: f64,
+    /// N.
+    pub translational_optimal_force: f64,
+    /// Bound on their controls, `[-b, b]`.
+    pub max_control: f64,
 }
 
 /// `task.guess` of an inverse task.
@@ -73,11 +93,13 @@ impl Default for InverseTask {
             external_loads: None,
             initial_time: None,
             final_time: None,
+            residuals: None,
             reserves_optimal_force: None,
             reserves_max_control: None,
             control_effort_weight: 1.0,
-            excitation_bounds: [0.0, 1.0],
-            activation_bounds: [0.0, 1.0],
+            excitation_bounds: [0.01, 1.0],
+            activation_bounds: [0.01, 1.0],
+            initial_activation_from_excitation: true,
             guess: InverseGuess::default(),
         }
     }
@@ -103,6 +125,13 @@ impl InverseTask {
         if self.reserves_max_control.is_some() && self.reserves_optimal_force.is_none() {
             return Err("task.reserves_max_control bounds the reserves: set task.reserves_optimal_force to add them".into());
         }
+        if let Some(r) = &self.residuals {
+            for (key, v) in [("rotational_optimal_force", r.rotational_optimal_force), ("translational_optimal_force", r.translational_optimal_force), ("max_control", r.max_control)] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(format!("task.residuals.{key} = {v} is out of range: expected a positive number"));
+                }
+            }
+        }
         if !(self.control_effort_weight.is_finite() && self.control_effort_weight > 0.0) {
             return Err(format!("task.control_effort_weight = {} is out of range: expected a positive number", self.control_effort_weight));
         }
@@ -122,7 +151,7 @@ pub struct InverseActuator {
     pub coordinate: usize,
     pub optimal_force: f64,
     pub control_bounds: [f64; 2],
-    /// Added by `task.reserves_optimal_force`, not in the model.
+    /// Added by `task.reserves_optimal_force` or `[task.residuals]`, not in the model.
     pub reserve: bool,
 }
 
@@ -171,6 +200,21 @@ fn actuators(model: &Model, rows: &prescribed::Rows, task: &InverseTask) -> Resu
                 return Err(format!("the inverse task drives coordinate actuators only; '{}' is another kind of actuator", f.name()));
             }
             _ => {}
+        }
+    }
+    if let Some(res) = &task.residuals {
+        let roots: Vec<usize> = (0..mb.joints.len()).filter(|&j| mb.joints[j].parent == cadence_model::multibody::GROUND).collect();
+        for &c in &rows.coordinates {
+            let coord = &mb.coordinates[c];
+            if !roots.contains(&coord.joint) || out.iter().any(|a| a.coordinate == c) {
+                continue;
+            }
+            let force = match coord.motion {
+                cadence_model::multibody::Motion::Rotation => res.rotational_optimal_force,
+                cadence_model::multibody::Motion::Translation => res.translational_optimal_force,
+            };
+            let b = res.max_control;
+            out.push(InverseActuator { name: format!("residual_{}", coord.name), coordinate: c, optimal_force: force, control_bounds: [-b, b], reserve: true });
         }
     }
     if let Some(force) = task.reserves_optimal_force {
@@ -291,6 +335,16 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
     let square = Arc::new(PowerSum { n: 1, exponent: 2.0 });
     for (i, c) in problem.controls.clone().iter().enumerate() {
         problem.costs.push(Cost { term: Term::new(format!("effort {}", c.name), square.clone(), vec![VarRef::Control(i)]), weight: task.control_effort_weight, kind: CostKind::Integral });
+    }
+    if task.initial_activation_from_excitation {
+        for (k, &(e, a)) in muscle_vars.iter().enumerate() {
+            problem.endpoints.push(cadence_ocp::EndpointConstraint {
+                name: format!("initial activation {}", model.muscles[k].name),
+                terms: vec![(cadence_ocp::Endpoint::First, VarRef::State(a), 1.0), (cadence_ocp::Endpoint::First, VarRef::Control(e), -1.0)],
+                lower: 0.0,
+                upper: 0.0,
+            });
+        }
     }
     problem.validate()?;
     // Check that every instant can be evaluated before anything is solved (the ends at least;

@@ -37,6 +37,10 @@ impl PrescribedMotion {
                 splines.push(None);
                 continue;
             }
+            if mb.coordinates[c].locked {
+                splines.push(None);
+                continue;
+            }
             match col {
                 Some(y) => splines.push(Some(CubicSpline::natural(time, &y).map_err(|e| format!("coordinate '{}': {e}", mb.coordinates[c].name))?)),
                 None => {
@@ -103,7 +107,8 @@ impl Rows {
     pub fn new(model: &Model) -> Self {
         let n = model.multibody.nq();
         let dependent: Vec<usize> = model.coordinate_couplers.iter().map(|c| c.dependent).collect();
-        let coordinates: Vec<usize> = (0..n).filter(|c| !dependent.contains(c)).collect();
+        // A locked coordinate's load is carried by the lock (a weld): it has no row.
+        let coordinates: Vec<usize> = (0..n).filter(|c| !dependent.contains(c) && !model.multibody.coordinates[*c].locked).collect();
         let mut row_of = vec![None; n];
         for (r, &c) in coordinates.iter().enumerate() {
             row_of[c] = Some(r);

@@ -124,11 +124,12 @@ impl<'de> Deserialize<'de> for ModelSpec {
                         "move_joint" => edits.move_joint = Some(m.next_value()?),
                         "ignore_passive_fiber_forces" => edits.ignore_passive_fiber_forces = m.next_value()?,
                         "active_force_width_scale" => edits.active_force_width_scale = Some(m.next_value()?),
+                        "weld_joints" => edits.weld_joints = m.next_value()?,
                         _ => return Err(de::Error::custom(format!("internal: key `{key}` taken but not read"))),
                     }
                     Ok(())
                 };
-                const KEYS: &[&str] = &["kind", "file", "wrap", "muscles", "springs_to_constraints", "rigid_tendons", "move_joint", "ignore_passive_fiber_forces", "active_force_width_scale"];
+                const KEYS: &[&str] = &["kind", "file", "wrap", "muscles", "springs_to_constraints", "rigid_tendons", "move_joint", "ignore_passive_fiber_forces", "active_force_width_scale", "weld_joints"];
                 let mut passed = vec![];
                 let filter = KeyFilter { inner: map, keys: KEYS, take: &mut take, passed: &mut passed };
                 let rider = BikeRiderParams::deserialize(de::value::MapAccessDeserializer::new(filter))?;
