@@ -13,7 +13,8 @@
 //! standard joints' constructors in [`joints`]), body kinematics (`kinematics`), points on
 //! bodies and their Jacobian (`point`), inverse dynamics (`rnea`), the mass matrix
 //! (`mass_matrix`), forward dynamics (`forward_dynamics`), point constraints
-//! (`point_constraint`) and forward dynamics under them (`constrained_dynamics`), energy
+//! (`point_constraint`) and forward dynamics under them (`constrained_dynamics`), joint
+//! reaction loads (`reactions`), energy
 //! (`energy`) and the small dense solver (`solve_dense`).
 
 mod constrained_dynamics;
@@ -24,12 +25,14 @@ mod kinematics;
 mod mass_matrix;
 mod point;
 mod point_constraint;
+mod reactions;
 mod rnea;
 mod solve_dense;
 mod tree;
 
 pub use kinematics::Kinematics;
 pub use point_constraint::PointConstraint;
+pub use reactions::{JointReaction, ReactionFrame};
 pub use rnea::BodyLoad;
 pub use solve_dense::solve_dense;
 pub use tree::{Body, Coordinate, Joint, JointAxis, JointKind, Motion, Multibody, TreeError, GROUND};

@@ -33,6 +33,30 @@ impl Multibody {
 
     /// Inverse dynamics from precomputed kinematics; `with_gravity` false gives pure inertia.
     pub fn inverse_dynamics_with<T: Real>(&self, k: &Kinematics<T>, loads: &[BodyLoad<T>], with_gravity: bool) -> Vec<T> {
+        let wrenches = self.joint_wrenches(k, loads, with_gravity);
+        let mut tau = vec![T::zero(); self.nq()];
+        for (j, joint) in self.joints.iter().enumerate() {
+            let Some((f, n)) = wrenches[j] else { continue };
+            let oc = k.pose[joint.child].pos;
+            for (i, ax) in joint.axes.iter().enumerate() {
+                let Some(coord) = ax.coordinate else { continue };
+                let a = self.axis_start[j] + i;
+                let u = k.axis_dir[a];
+                let t_axis = match ax.motion {
+                    Motion::Rotation => u.dot(&(n + (oc - k.axis_origin[a]).cross(&f))),
+                    Motion::Translation => u.dot(&f),
+                };
+                tau[coord] += t_axis * k.axis_slope[a];
+            }
+        }
+        tau
+    }
+
+    /// Per joint, the wrench it must transmit to its child's subtree for the accelerations of
+    /// `k` under gravity (if `with_gravity`) and `loads`: (force, moment about the child body's
+    /// origin), ground axes; `None` for a joint whose child was not computed. The backward pass
+    /// of the recursive Newton-Euler algorithm, from the leaves to the root.
+    pub fn joint_wrenches<T: Real>(&self, k: &Kinematics<T>, loads: &[BodyLoad<T>], with_gravity: bool) -> Vec<Option<(Vec3<T>, Vec3<T>)>> {
         let nb = self.bodies.len();
         let g = if with_gravity { Vec3::cst(self.gravity) } else { Vec3::zero() };
         // Wrench each body's joint must carry, as (force, moment about the body origin), ground frame.
@@ -63,31 +87,21 @@ impl Multibody {
             force[l.body] = force[l.body] - l.force;
             moment[l.body] = moment[l.body] - l.torque - r.cross(&l.force);
         }
-        let mut tau = vec![T::zero(); self.nq()];
+        let mut out = vec![None; self.joints.len()];
         for (j, joint) in self.joints.iter().enumerate().rev() {
             let c = joint.child;
             if !k.active[c] {
                 continue;
             }
             let (f, n) = (force[c], moment[c]);
-            let oc = k.pose[c].pos;
-            for (i, ax) in joint.axes.iter().enumerate() {
-                let Some(coord) = ax.coordinate else { continue };
-                let a = self.axis_start[j] + i;
-                let u = k.axis_dir[a];
-                let t_axis = match ax.motion {
-                    Motion::Rotation => u.dot(&(n + (oc - k.axis_origin[a]).cross(&f))),
-                    Motion::Translation => u.dot(&f),
-                };
-                tau[coord] += t_axis * k.axis_slope[a];
-            }
+            out[j] = Some((f, n));
             let p = joint.parent;
             if p != GROUND {
-                let d = oc - k.pose[p].pos;
+                let d = k.pose[c].pos - k.pose[p].pos;
                 force[p] = force[p] + f;
                 moment[p] = moment[p] + n + d.cross(&f);
             }
         }
-        tau
+        out
     }
 }
