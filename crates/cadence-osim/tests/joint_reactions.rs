@@ -10,10 +10,14 @@
 //! path's tangent points are where each tool's wrapping puts them, and OpenSim's ellipsoid and
 //! iterative wraps stop at a tolerance (0.5 mm, `cadence_model::wrap`), which moves the point
 //! where a wrap body takes the tension: 1e-5 there. The 3-D walking model's knee (`walker_knee`,
-//! rotations and translations polynomial in the knee angle) has velocity-product terms that
-//! differ from OpenSim's by about 1e-3 N m per rad/s of knee speed while positions, Jacobians and
-//! gravity terms agree to 1e-13 (measured with inverse dynamics, one speed at a time; Cadence's
-//! accelerations agree with finite differences of its own velocities to 1e-11): there 1e-6, and
+//! three rotations that are all functions of the knee angle) has velocity-product terms that
+//! differ from OpenSim's: Simbody's `MobilizedBody::FunctionBased` (OpenSim's CustomJoint) takes
+//! the rate of its rotation-axis matrix with the whole angular velocity where each column needs
+//! the intermediate frames', which leaves an angular-acceleration error `d(th2)/dt d(th3)/dt
+//! (W3 x W2)` (simbody `MobilizedBodyImpl.h`, `FunctionBasedImpl::CacheInfo::buildHdot`;
+//! reproduced to 1e-11 against finite differences of OpenSim's own velocities, while positions,
+//! Jacobians and gravity terms agree to 1e-13, and Cadence's accelerations agree with finite
+//! differences of its velocities to 1e-11). So there 1e-6, and
 //! sample 2 (muscles off) shows it is the dynamics, not the reactions. The walking model's
 //! wrapped sample is not checked (see the test).
 

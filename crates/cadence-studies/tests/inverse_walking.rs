@@ -46,3 +46,55 @@ fn moco_inverse_walking_converges() {
     // not equal (docs/inverse.md).
     assert!((sol.objective - 1.66585).abs() < 0.1 * 1.66585, "objective {}", sol.objective);
 }
+
+/// The joint-load goal on both knees (Clancy et al.'s tibiofemoral penalty) lowers the peak knee
+/// force against the effort-only solution, at a higher effort, with the equilibrium kept; and
+/// the reaction the goal sees (affine in the activations, computed once per point) is the
+/// reaction computed from the solution's tensions (outputs.csv) at every mesh point.
+#[test]
+fn knee_load_goal_lowers_the_knee_force() {
+    let Some(d) = data() else { return };
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d/walking.toml");
+    let base = study::load(&file, Some(&d)).unwrap();
+    let mut penalised = base.clone();
+    let study::Task::Inverse(task) = &mut penalised.study.task else { unreachable!("an inverse study") };
+    for joint in ["walker_knee_r", "walker_knee_l"] {
+        task.joint_load.push(cadence_studies::inverse::joint_load::JointLoadGoal { joint: joint.into(), weight: 1e-6 });
+    }
+    let j1 = run::run_inverse(&base, &mut run::Quiet).unwrap();
+    let j2 = run::run_inverse(&penalised, &mut run::Quiet).unwrap();
+    assert!(matches!(j2.solution.status, Status::Optimal), "{:?}", j2.solution.status);
+    let peak = |r: &run::InverseRunResult, j: &str| r.outputs.reactions.iter().find(|x| x.joint == j).unwrap().peak_force_n;
+    for j in ["walker_knee_r", "walker_knee_l"] {
+        println!("{j}: peak knee force {:.0} N -> {:.0} N", peak(&j1, j), peak(&j2, j));
+        assert!(peak(&j2, j) < 0.85 * peak(&j1, j), "{j}: {} -> {}", peak(&j1, j), peak(&j2, j));
+    }
+    let effort = |r: &run::InverseRunResult| r.solution.terms.iter().filter(|(n, _)| n.starts_with("effort")).map(|(_, v)| v).sum::<f64>();
+    assert!(effort(&j2) > effort(&j1));
+    assert!(j2.outputs.max_equilibrium_error < 1e-6);
+    // The goal's reaction force against the outputs' (child frame; magnitudes compared).
+    let p = &j2.problem;
+    let traj = &j2.solution.trajectory;
+    let col = |name: &str| j2.outputs.labels.iter().position(|l| l == name).unwrap();
+    let mut row = 0;
+    for (i, &t) in traj.time.iter().enumerate() {
+        if !j2.outputs.rows.get(row).is_some_and(|r| (r[0] - p.initial_time - t).abs() < 1e-12) {
+            continue;
+        }
+        let data = p.prescribed.at(t).unwrap();
+        for (k, (_, muscles)) in p.prescribed.load_joints.iter().enumerate() {
+            let r = &data.reactions[k];
+            let mut f = r.c;
+            for (g, &m) in r.g.iter().zip(muscles) {
+                let a = traj.states[i][p.muscle_vars[m].1];
+                (0..3).for_each(|c| f[c] += g[c] * a);
+            }
+            let name = &p.model.multibody.joints[p.prescribed.load_joints[k].0].name;
+            let out: Vec<f64> = ["x", "y", "z"].iter().map(|a| j2.outputs.rows[row][col(&format!("{name}_reaction_force_{a}"))]).collect();
+            let (m1, m2) = (f.iter().map(|v| v * v).sum::<f64>().sqrt(), out.iter().map(|v| v * v).sum::<f64>().sqrt());
+            assert!((m1 - m2).abs() <= 1e-9 * (1.0 + m2), "{name} at {t}: goal {m1}, outputs {m2}");
+        }
+        row += 1;
+    }
+    assert_eq!(row, j2.outputs.rows.len(), "every mesh point compared");
+}

@@ -57,6 +57,17 @@ impl Multibody {
     /// origin), ground axes; `None` for a joint whose child was not computed. The backward pass
     /// of the recursive Newton-Euler algorithm, from the leaves to the root.
     pub fn joint_wrenches<T: Real>(&self, k: &Kinematics<T>, loads: &[BodyLoad<T>], with_gravity: bool) -> Vec<Option<(Vec3<T>, Vec3<T>)>> {
+        self.transmitted(k, loads, true, with_gravity)
+    }
+
+    /// The part of [`Multibody::joint_wrenches`] that `loads` alone make (no inertia, no
+    /// gravity): per joint, minus the loads on its child's subtree. Wrenches are linear in the
+    /// loads, so a reaction is the motion's part plus each load's.
+    pub fn load_wrenches<T: Real>(&self, k: &Kinematics<T>, loads: &[BodyLoad<T>]) -> Vec<Option<(Vec3<T>, Vec3<T>)>> {
+        self.transmitted(k, loads, false, false)
+    }
+
+    fn transmitted<T: Real>(&self, k: &Kinematics<T>, loads: &[BodyLoad<T>], inertia: bool, with_gravity: bool) -> Vec<Option<(Vec3<T>, Vec3<T>)>> {
         let nb = self.bodies.len();
         let g = if with_gravity { Vec3::cst(self.gravity) } else { Vec3::zero() };
         // Wrench each body's joint must carry, as (force, moment about the body origin), ground frame.
@@ -64,7 +75,7 @@ impl Multibody {
         let mut moment = vec![Vec3::<T>::zero(); nb];
         for b in 1..nb {
             let body = &self.bodies[b];
-            if !k.active[b] || body.mass == 0.0 && body.inertia.iter().all(|v| *v == 0.0) {
+            if !inertia || !k.active[b] || body.mass == 0.0 && body.inertia.iter().all(|v| *v == 0.0) {
                 continue;
             }
             let rot = k.pose[b].rot;

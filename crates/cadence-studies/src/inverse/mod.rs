@@ -13,6 +13,7 @@
 
 pub mod balance;
 pub mod guess;
+pub mod joint_load;
 pub mod outputs;
 pub mod prescribed;
 
@@ -60,6 +61,16 @@ pub struct InverseTask {
     /// `MocoInitialActivationGoal`, an endpoint constraint), so the solve does not start from an
     /// arbitrary activation.
     pub initial_activation_from_excitation: bool,
+    /// `[[task.joint_load]]`: minimise `weight * integral |F|^2 dt` of a joint's reaction force
+    /// on its child (Clancy et al.'s tibiofemoral penalty on the knee).
+    pub joint_load: Vec<joint_load::JointLoadGoal>,
+    /// Joints whose reaction loads (force and moment on the child, at the child's joint frame
+    /// origin, as OpenSim's JointReaction analysis reports them) go into outputs.csv and
+    /// summary.json; `["all"]` for every joint.
+    pub joint_reactions: Vec<String>,
+    /// The frame the reaction outputs are expressed in: `child` (OpenSim's default), `parent`,
+    /// `ground`.
+    pub joint_reaction_frame: ReactionFrameChoice,
     /// Where the solver starts: `static-optimization` (each instant's least-squares muscle
     /// solution, [`guess`]) or `flat` (every activation and excitation 0.1, actuators 0).
     pub guess: InverseGuess,
@@ -75,6 +86,27 @@ pub struct Residuals {
     pub translational_optimal_force: f64,
     /// Bound on their controls, `[-b, b]`.
     pub max_control: f64,
+}
+
+/// `task.joint_reaction_frame`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReactionFrameChoice {
+    #[default]
+    Child,
+    Parent,
+    Ground,
+}
+
+impl ReactionFrameChoice {
+    pub fn frame(self) -> cadence_model::multibody::ReactionFrame {
+        use cadence_model::multibody::ReactionFrame;
+        match self {
+            ReactionFrameChoice::Child => ReactionFrame::Child,
+            ReactionFrameChoice::Parent => ReactionFrame::Parent,
+            ReactionFrameChoice::Ground => ReactionFrame::Ground,
+        }
+    }
 }
 
 /// `task.guess` of an inverse task.
@@ -100,6 +132,9 @@ impl Default for InverseTask {
             excitation_bounds: [0.01, 1.0],
             activation_bounds: [0.01, 1.0],
             initial_activation_from_excitation: true,
+            joint_load: vec![],
+            joint_reactions: vec![],
+            joint_reaction_frame: ReactionFrameChoice::default(),
             guess: InverseGuess::default(),
         }
     }
@@ -130,6 +165,11 @@ impl InverseTask {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(format!("task.residuals.{key} = {v} is out of range: expected a positive number"));
                 }
+            }
+        }
+        for g in &self.joint_load {
+            if !(g.weight.is_finite() && g.weight > 0.0) {
+                return Err(format!("task.joint_load.weight = {} (joint '{}') is out of range: expected a positive number", g.weight, g.joint));
             }
         }
         if !(self.control_effort_weight.is_finite() && self.control_effort_weight > 0.0) {
@@ -286,8 +326,28 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
         }
         None => None,
     };
+    let joint_index = |name: &str, key: &str| -> Result<usize, String> {
+        let mb = &model.multibody;
+        mb.joints.iter().position(|j| j.name == name).ok_or_else(|| {
+            let names: Vec<&str> = mb.joints.iter().map(|j| j.name.as_str()).collect();
+            format!("{key}: the model has no joint '{name}' (it has {})", names.join(", "))
+        })
+    };
+    let mut load_joints = vec![];
+    for g in &task.joint_load {
+        let j = joint_index(&g.joint, "task.joint_load.joint")?;
+        if crate::inverse::joint_load::crossing_muscles(model, j).is_empty() {
+            return Err(format!("task.joint_load.joint: no muscle crosses joint '{}', so no control changes its load", g.joint));
+        }
+        load_joints.push(j);
+    }
+    for name in &task.joint_reactions {
+        if name != "all" {
+            joint_index(name, "task.joint_reactions")?;
+        }
+    }
     let model = Arc::new(loaded.model.clone());
-    let prescribed = Arc::new(Prescribed::new(model.clone(), motion, loads, t0));
+    let prescribed = Arc::new(Prescribed::new(model.clone(), motion, loads, t0, load_joints));
     let acts = actuators(&model, &prescribed.rows, task)?;
 
     let mut problem = Problem::new(Duration::Fixed(t1 - t0));
@@ -335,6 +395,17 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
     let square = Arc::new(PowerSum { n: 1, exponent: 2.0 });
     for (i, c) in problem.controls.clone().iter().enumerate() {
         problem.costs.push(Cost { term: Term::new(format!("effort {}", c.name), square.clone(), vec![VarRef::Control(i)]), weight: task.control_effort_weight, kind: CostKind::Integral });
+    }
+    for (k, g) in task.joint_load.iter().enumerate() {
+        let muscles = prescribed.load_joints[k].1.clone();
+        let inputs: Vec<VarRef> = muscles.iter().map(|&m| VarRef::State(muscle_vars[m].1)).collect();
+        let pre = prescribed.clone();
+        let params: cadence_ocp::ParamFn = Arc::new(move |t| match pre.at(t) {
+            Ok(p) => p.reactions[k].params(),
+            Err(_) => vec![f64::NAN; 3 + 3 * pre.load_joints[k].1.len()],
+        });
+        let block = Arc::new(joint_load::JointLoadBlock { n: muscles.len() });
+        problem.costs.push(Cost { term: Term::new(format!("joint load {}", g.joint), block, inputs).with_params(params), weight: g.weight, kind: CostKind::Integral });
     }
     if task.initial_activation_from_excitation {
         for (k, &(e, a)) in muscle_vars.iter().enumerate() {

@@ -7,7 +7,7 @@
 //! plain `f64`, before the solver starts.
 
 use cadence_model::model::Model;
-use cadence_model::multibody::BodyLoad;
+use cadence_model::multibody::{BodyLoad, Kinematics};
 use cadence_model::spatial::Vec3;
 use cadence_model::function::CubicSpline;
 use cadence_osim::ExternalLoads;
@@ -91,6 +91,9 @@ pub struct PointData {
     /// inverse dynamics under gravity and the external loads, minus the passive force elements.
     pub required: Vec<f64>,
     pub muscles: Vec<MusclePoint>,
+    /// Per joint of [`Prescribed::load_joints`], its reaction force as an affine function of
+    /// the crossing muscles' activations ([`super::joint_load`]).
+    pub reactions: Vec<super::joint_load::AffineReaction>,
 }
 
 /// The independent coordinates (the rows of the equilibrium), and the map from a model-order
@@ -182,11 +185,14 @@ pub struct Prescribed {
     pub spanned_rows: Vec<Vec<usize>>,
     /// Added to the block's time: the problem's time starts at 0, the data's at `initial_time`.
     pub time_offset: f64,
+    /// Joints whose reaction the joint-load goal needs at every point, with their crossing
+    /// muscles.
+    pub load_joints: Vec<(usize, Vec<usize>)>,
     cache: Mutex<HashMap<u64, Arc<PointData>>>,
 }
 
 impl Prescribed {
-    pub fn new(model: Arc<Model>, motion: PrescribedMotion, loads: Option<AppliedLoads>, time_offset: f64) -> Self {
+    pub fn new(model: Arc<Model>, motion: PrescribedMotion, loads: Option<AppliedLoads>, time_offset: f64, load_joints: Vec<usize>) -> Self {
         let rows = Rows::new(&model);
         let mb = &model.multibody;
         let spanned_rows = model
@@ -208,7 +214,8 @@ impl Prescribed {
                 r
             })
             .collect();
-        Prescribed { model, motion, loads, rows, spanned_rows, time_offset, cache: Mutex::new(HashMap::new()) }
+        let load_joints = load_joints.into_iter().map(|j| (j, super::joint_load::crossing_muscles(&model, j))).collect();
+        Prescribed { model, motion, loads, rows, spanned_rows, time_offset, load_joints, cache: Mutex::new(HashMap::new()) }
     }
 
     /// What is known at problem time `t` (data time `t + time_offset`).
@@ -232,11 +239,15 @@ impl Prescribed {
             None => vec![],
         };
         let mut tau = mb.inverse_dynamics_with(&kin, &loads, true);
+        // Passive force elements: their generalised forces are part of what the motion needs,
+        // their body loads part of what loads the joints.
+        let mut passive_loads = loads.clone();
         for f in model.forces.iter().filter(|f| !f.is_actuator()) {
             let applied = f.apply(mb, &kin, &q, &qd, t, 0.0);
             let mut g = vec![0.0; q.len()];
             applied.add_generalized(mb, &kin, &mut g);
             tau.iter_mut().zip(&g).for_each(|(a, b)| *a -= b);
+            passive_loads.extend(applied.loads);
         }
         let required = self.rows.project(model, &q, &tau);
         let muscles = model
@@ -249,7 +260,60 @@ impl Prescribed {
                 let arms: Vec<f64> = grad.iter().map(|g| -g).collect();
                 MusclePoint { length: l, lengthening_speed: v, moment_arms: self.rows.project(model, &q, &arms) }
             })
-            .collect();
-        Ok(PointData { required, muscles })
+            .collect::<Vec<MusclePoint>>();
+        let reactions = self.affine_reactions(&kin, &q, &passive_loads, &muscles);
+        Ok(PointData { required, muscles, reactions })
+    }
+
+    /// Every joint's reaction at problem time `t` with the muscles at `tensions` (N), and the
+    /// kinematics (to express the reactions in a body's frame).
+    pub fn reactions_at(&self, t: f64, tensions: &[f64]) -> Result<(Vec<Option<cadence_model::multibody::JointReaction<f64>>>, Kinematics<f64>), String> {
+        let model = &self.model;
+        let mb = &model.multibody;
+        let t = t + self.time_offset;
+        let (q, qd, qdd) = self.motion.at(model, t);
+        let kin = mb.kinematics(&q, &qd, &qdd);
+        let mut loads = match &self.loads {
+            Some(l) => l.body_loads(&kin, t)?,
+            None => vec![],
+        };
+        for f in model.forces.iter().filter(|f| !f.is_actuator()) {
+            loads.extend(f.apply(mb, &kin, &q, &qd, t, 0.0).loads);
+        }
+        for (m, &tension) in model.muscles.iter().zip(tensions) {
+            loads.extend(m.path.generalized_forces(mb, &kin, &q, tension).loads);
+        }
+        Ok((mb.joint_reactions(&kin, &loads), kin))
+    }
+
+    /// The load joints' reaction forces as `c + sum g_m a_m` (see [`super::joint_load`]).
+    fn affine_reactions(&self, kin: &Kinematics<f64>, q: &[f64], external: &[BodyLoad<f64>], paths: &[MusclePoint]) -> Vec<super::joint_load::AffineReaction> {
+        if self.load_joints.is_empty() {
+            return vec![];
+        }
+        let model = &self.model;
+        let mb = &model.multibody;
+        let motion = mb.joint_wrenches(kin, external, true);
+        let v = |x: Vec3<f64>| x.0;
+        self.load_joints
+            .iter()
+            .map(|(j, muscles)| {
+                let mut c = motion[*j].map(|(f, _)| v(f)).unwrap_or([0.0; 3]);
+                let mut g = vec![];
+                for &m in muscles {
+                    let muscle = &model.muscles[m];
+                    let (l, speed) = (paths[m].length, paths[m].lengthening_speed);
+                    let f0 = muscle.rigid(0.0, l, speed).tendon_force;
+                    let f1 = muscle.rigid(1.0, l, speed).tendon_force;
+                    let unit = muscle.path.generalized_forces(mb, kin, q, 1.0).loads;
+                    let d = mb.load_wrenches(kin, &unit)[*j].map(|(f, _)| v(f)).unwrap_or([0.0; 3]);
+                    for k in 0..3 {
+                        c[k] += f0 * d[k];
+                    }
+                    g.push([(f1 - f0) * d[0], (f1 - f0) * d[1], (f1 - f0) * d[2]]);
+                }
+                super::joint_load::AffineReaction { c, g }
+            })
+            .collect()
     }
 }

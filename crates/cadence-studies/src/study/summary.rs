@@ -446,6 +446,8 @@ pub struct InverseSummary {
     pub actuators: Vec<crate::inverse::outputs::ActuatorLoad>,
     /// Largest `|applied - required|` generalised force over the mesh points (N m or N).
     pub max_equilibrium_error: f64,
+    /// Per joint of `task.joint_reactions`: peak and mean reaction force on the child.
+    pub joint_reactions: Vec<crate::inverse::outputs::ReactionSummary>,
     pub max_violation: f64,
     pub worst_constraint: String,
     pub build_time_s: f64,
@@ -495,6 +497,7 @@ pub fn write_inverse_run(
         final_time: r.problem.final_time(),
         actuators: r.outputs.actuators.clone(),
         max_equilibrium_error: r.outputs.max_equilibrium_error,
+        joint_reactions: r.outputs.reactions.clone(),
         max_violation: sol.max_violation,
         worst_constraint: sol.worst_constraint.clone(),
         build_time_s: r.build_time_s,
