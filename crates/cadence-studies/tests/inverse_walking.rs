@@ -98,3 +98,39 @@ fn knee_load_goal_lowers_the_knee_force() {
     }
     assert_eq!(row, j2.outputs.rows.len(), "every mesh point compared");
 }
+
+/// Moco's EMG-tracking variant (`examples/inverse3d/walking-emg.toml`): the tracked excitations
+/// follow their scaled EMG more closely than without the goal, and the solve converges.
+#[test]
+fn emg_tracking_pulls_the_tracked_excitations_to_the_emg() {
+    let Some(d) = data() else { return };
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d");
+    let plain = run::run_inverse(&study::load(&dir.join("walking.toml"), Some(&d)).unwrap(), &mut run::Quiet).unwrap();
+    let emg = run::run_inverse(&study::load(&dir.join("walking-emg.toml"), Some(&d)).unwrap(), &mut run::Quiet).unwrap();
+    assert!(matches!(emg.solution.status, Status::Optimal), "{:?}", emg.solution.status);
+    let table = cadence_osim::read_storage(d.join("electromyography.sto")).unwrap();
+    let rms = |r: &run::InverseRunResult, muscle: &str, column: &str, scale: f64| {
+        let m = r.problem.model.muscle_index(muscle).unwrap();
+        let e = r.problem.muscle_vars[m].0;
+        let traj = &r.solution.trajectory;
+        let col = table.column(column).unwrap();
+        let sq: f64 = traj
+            .time
+            .iter()
+            .zip(&traj.controls)
+            .map(|(&t, u)| {
+                let t = t + r.problem.initial_time;
+                let i = table.time.partition_point(|&x| x <= t).clamp(1, table.time.len() - 1);
+                let w = (t - table.time[i - 1]) / (table.time[i] - table.time[i - 1]);
+                let reference = scale * (col[i - 1] * (1.0 - w) + col[i] * w);
+                (u[e] - reference).powi(2)
+            })
+            .sum();
+        (sq / traj.time.len() as f64).sqrt()
+    };
+    for (muscle, column, scale) in [("soleus_r", "soleus", 0.77), ("gasmed_r", "gastrocnemius", 0.87), ("gaslat_r", "gastrocnemius", 0.87), ("tibant_r", "tibialis_anterior", 0.37)] {
+        let (a, b) = (rms(&plain, muscle, column, scale), rms(&emg, muscle, column, scale));
+        println!("{muscle}: RMS from its EMG {a:.4} -> {b:.4}");
+        assert!(b < a, "{muscle}: {a} -> {b}");
+    }
+}

@@ -12,6 +12,7 @@
 //! tendon force is linear in activation), so the NLP is a smooth, nearly quadratic problem.
 
 pub mod balance;
+pub mod control_tracking;
 pub mod guess;
 pub mod joint_load;
 pub mod outputs;
@@ -61,6 +62,8 @@ pub struct InverseTask {
     /// `MocoInitialActivationGoal`, an endpoint constraint), so the solve does not start from an
     /// arbitrary activation.
     pub initial_activation_from_excitation: bool,
+    /// `[[task.control_tracking]]`: track controls against references (EMG).
+    pub control_tracking: Vec<control_tracking::ControlTracking>,
     /// `[[task.joint_load]]`: minimise `weight * integral |F|^2 dt` of a joint's reaction force
     /// on its child (Clancy et al.'s tibiofemoral penalty on the knee).
     pub joint_load: Vec<joint_load::JointLoadGoal>,
@@ -132,6 +135,7 @@ impl Default for InverseTask {
             excitation_bounds: [0.01, 1.0],
             activation_bounds: [0.01, 1.0],
             initial_activation_from_excitation: true,
+            control_tracking: vec![],
             joint_load: vec![],
             joint_reactions: vec![],
             joint_reaction_frame: ReactionFrameChoice::default(),
@@ -165,6 +169,11 @@ impl InverseTask {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(format!("task.residuals.{key} = {v} is out of range: expected a positive number"));
                 }
+            }
+        }
+        for g in &self.control_tracking {
+            if !(g.weight.is_finite() && g.weight > 0.0) || !g.scale.is_finite() {
+                return Err(format!("task.control_tracking.weight = {} / scale = {} (control '{}') are out of range: expected a positive weight and a finite scale", g.weight, g.scale, g.control));
             }
         }
         for g in &self.joint_load {
@@ -406,6 +415,17 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
         });
         let block = Arc::new(joint_load::JointLoadBlock { n: muscles.len() });
         problem.costs.push(Cost { term: Term::new(format!("joint load {}", g.joint), block, inputs).with_params(params), weight: g.weight, kind: CostKind::Integral });
+    }
+    for g in &task.control_tracking {
+        let reference = control_tracking::Reference::read(g)?;
+        let name = if model.muscle_index(&g.control).is_some() { format!("{}_excitation", g.control) } else { g.control.clone() };
+        let c = problem.control_index(&name).ok_or_else(|| format!("task.control_tracking.control: '{}' is neither a muscle nor an actuator of this problem", g.control))?;
+        if reference.at(t0).is_none() || reference.at(t1).is_none() {
+            return Err(format!("task.control_tracking: {} does not cover [{t0}, {t1}] s", g.reference.display()));
+        }
+        let params: cadence_ocp::ParamFn = Arc::new(move |t| vec![reference.at(t + t0).unwrap_or(f64::NAN)]);
+        let term = Term::new(format!("tracking {}", g.control), Arc::new(control_tracking::TrackingSquare), vec![VarRef::Control(c)]).with_params(params);
+        problem.costs.push(Cost { term, weight: g.weight, kind: CostKind::Integral });
     }
     if task.initial_activation_from_excitation {
         for (k, &(e, a)) in muscle_vars.iter().enumerate() {

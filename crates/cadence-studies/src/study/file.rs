@@ -383,6 +383,9 @@ fn resolve_paths(l: &mut LoadedStudy) -> Result<(), (String, String)> {
         }
         Task::Inverse(task) => {
             resolve("task.kinematics", &mut task.kinematics)?;
+            for g in &mut task.control_tracking {
+                resolve("task.control_tracking.reference", &mut g.reference)?;
+            }
             if let Some(p) = &mut task.external_loads {
                 resolve("task.external_loads", p)?;
             }
