@@ -13,6 +13,7 @@
 
 pub mod balance;
 pub mod control_tracking;
+pub mod cycling3d;
 pub mod guess;
 pub mod joint_load;
 pub mod outputs;
