@@ -2,8 +2,10 @@
 //! dynamics ignored, excitation = activation). Each instant is a least-norm problem,
 //! `min sum a^2 + sum u^2` subject to the equilibrium `A [a; u] = b`, solved in closed form,
 //! `x = A^T (A A^T)^-1 b`; activations that leave their bounds are held at the bound and the
-//! rest solved again (a few passes). The solver then starts close to the optimum instead of
-//! from a flat guess.
+//! rest solved again (a few passes). The excitations are then the ones that make those
+//! activations under the muscle's activation dynamics (`da/dt` from the activations' central
+//! differences, each instant's `da/dt = f(e, a)` solved for `e`), so the guess nearly satisfies
+//! the defects too. The solver then starts close to the optimum instead of from a flat guess.
 
 use super::prescribed::Prescribed;
 use super::InverseActuator;
@@ -107,5 +109,44 @@ pub fn static_optimization(
         states.push(s);
         controls.push(u);
     }
+    excitations_from_activations(problem, model, muscle_vars, times, &states, &mut controls);
     Some(Trajectory::for_problem(problem, times.to_vec(), states, controls))
+}
+
+/// Each muscle's excitation at each instant such that its activation dynamics give the
+/// activations' rate of change (central differences; one-sided at the ends), within the
+/// excitation bounds: `f(e, a) = da/dt` is increasing in `e`, solved by bisection.
+fn excitations_from_activations(problem: &Problem, model: &cadence_model::model::Model, muscle_vars: &[(usize, usize)], times: &[f64], states: &[Vec<f64>], controls: &mut [Vec<f64>]) {
+    let n = times.len();
+    if n < 2 {
+        return;
+    }
+    for (m, &(e, a)) in muscle_vars.iter().enumerate() {
+        let dynamics = &model.muscles[m].activation;
+        let [lo, hi] = [problem.controls[e].lower, problem.controls[e].upper];
+        for i in 0..n {
+            let (i0, i1) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            let rate = (states[i1][a] - states[i0][a]) / (times[i1] - times[i0]);
+            let act = states[i][a];
+            let f = |u: f64| dynamics.derivative(u, act) - rate;
+            let (mut l, mut h) = (lo, hi);
+            if f(l) >= 0.0 {
+                controls[i][e] = l;
+                continue;
+            }
+            if f(h) <= 0.0 {
+                controls[i][e] = h;
+                continue;
+            }
+            for _ in 0..60 {
+                let mid = 0.5 * (l + h);
+                if f(mid) > 0.0 {
+                    h = mid;
+                } else {
+                    l = mid;
+                }
+            }
+            controls[i][e] = 0.5 * (l + h);
+        }
+    }
 }
