@@ -14,6 +14,7 @@ pub mod model;
 pub mod multibody;
 pub mod muscle;
 pub mod path;
+pub mod path_function;
 pub mod spatial;
 pub mod workspace;
 pub mod wrap;

@@ -148,12 +148,16 @@ pub struct PathWrap {
 }
 
 /// A muscle-tendon path: straight segments between consecutive active points, wrapped over the
-/// objects in `wraps`.
+/// objects in `wraps`; or, with `function` (OpenSim's FunctionBasedPath), a length given as a
+/// function of coordinates, the points and wraps then unused.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct GeometryPath {
     pub points: Vec<PathPoint>,
     pub wraps: Vec<PathWrap>,
     pub wrap_algorithm: WrapAlgorithm,
+    /// The length as a function of coordinates ([`crate::path_function`]): every length, speed,
+    /// moment arm and generalised force below comes from it, and the tension loads no body.
+    pub function: Option<crate::path_function::FunctionPath>,
 }
 
 /// An element of the path while wraps are applied.
@@ -182,12 +186,15 @@ struct WrapInputs<S> {
 
 impl GeometryPath {
     pub fn new(points: Vec<PathPoint>) -> Self {
-        GeometryPath { points, wraps: vec![], wrap_algorithm: WrapAlgorithm::default() }
+        GeometryPath { points, wraps: vec![], wrap_algorithm: WrapAlgorithm::default(), function: None }
     }
 
     /// Every body the path depends on: its points' bodies and its wrap objects' bodies (the
     /// mask for [`Multibody::kinematics_masked`]).
     pub fn bodies(&self) -> Vec<usize> {
+        if self.function.is_some() {
+            return vec![];
+        }
         let mut b: Vec<usize> = self.points.iter().map(|p| p.body).chain(self.wraps.iter().map(|w| w.object.body)).collect();
         b.sort_unstable();
         b.dedup();
@@ -196,6 +203,12 @@ impl GeometryPath {
 
     /// Check the path against the model; `owner` (e.g. the muscle name) goes into messages.
     pub fn validate(&self, mb: &Multibody, owner: &str) -> Result<(), String> {
+        if let Some(f) = &self.function {
+            if let Some(c) = f.coordinates.iter().find(|&&c| c >= mb.nq()) {
+                return Err(format!("function-based path of '{owner}': coordinate {c} does not exist"));
+            }
+            return Ok(());
+        }
         if self.points.len() < 2 {
             return Err(format!("path of '{owner}': needs at least 2 points, found {}", self.points.len()));
         }
@@ -313,14 +326,18 @@ impl GeometryPath {
     /// The path resolved at `q` (active points, wrap geometry) once, for reading its length,
     /// lengthening speed and gradient without recomputing the wrapping for each.
     pub fn at<'a, T: Real>(&'a self, mb: &'a Multibody, kin: &'a Kinematics<T>, q: &[T]) -> ResolvedPath<'a, T> {
+        if let Some(f) = &self.function {
+            let function = Some(f.length_and_gradient(q));
+            return ResolvedPath { path: self, mb, kin, pts: vec![], wrapped: false, wrapped_gradient: std::cell::OnceCell::new(), function };
+        }
         let pts = self.resolve(mb, kin, q);
         let wrapped = pts.iter().any(|p| p.wrap.is_some());
-        ResolvedPath { path: self, mb, kin, pts, wrapped, wrapped_gradient: std::cell::OnceCell::new() }
+        ResolvedPath { path: self, mb, kin, pts, wrapped, wrapped_gradient: std::cell::OnceCell::new(), function: None }
     }
 
     /// True when a wrap is active at this configuration.
     pub fn is_wrapped<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, q: &[T]) -> bool {
-        !self.wraps.is_empty() && self.resolve(mb, kin, q).iter().any(|p| p.wrap.is_some())
+        self.function.is_none() && !self.wraps.is_empty() && self.resolve(mb, kin, q).iter().any(|p| p.wrap.is_some())
     }
 
     /// Lengthening speed (see [`ResolvedPath::lengthening_speed`]). `kin` must be computed at
@@ -352,6 +369,10 @@ impl GeometryPath {
         q: &[T],
         tension: T,
     ) -> PathForces<T> {
+        if let Some(f) = &self.function {
+            let (_, g) = f.length_and_gradient(q);
+            return PathForces { loads: vec![], coordinate_forces: g.into_iter().map(|gc| -tension * gc).collect() };
+        }
         let pts = self.resolve(mb, kin, q);
         let n = pts.len();
         // A segment over a wrap surface joins two points of one body: no force between them.
@@ -415,6 +436,12 @@ impl GeometryPath {
     /// rigidly), plus those that move or switch points on their bodies. Decided per joint, not
     /// per coordinate, so a coordinate that also drives a shared joint is still found.
     pub fn coordinates_spanned(&self, mb: &Multibody) -> Vec<usize> {
+        if let Some(f) = &self.function {
+            let mut c = f.coordinates.clone();
+            c.sort_unstable();
+            c.dedup();
+            return c;
+        }
         let chains: Vec<Vec<usize>> = self
             .points
             .iter()
@@ -689,11 +716,16 @@ pub struct ResolvedPath<'a, T: Real> {
     wrapped: bool,
     /// With an active wrap both the speed and the gradient need it.
     wrapped_gradient: std::cell::OnceCell<Vec<T>>,
+    /// A function-based path's length and gradient.
+    function: Option<(T, Vec<T>)>,
 }
 
 impl<T: Real> ResolvedPath<'_, T> {
     /// `L = sum |p_{i+1} - p_i|` over the active points, plus the arcs over wrap surfaces.
     pub fn length(&self) -> T {
+        if let Some((l, _)) = &self.function {
+            return *l;
+        }
         let mut l = T::zero();
         for w in self.pts.windows(2) {
             if let Some(arc) = wrap_arc(&w[0], &w[1]) {
@@ -718,6 +750,9 @@ impl<T: Real> ResolvedPath<'_, T> {
     /// its body); the kinematics must include `qd`. With an active wrap it is `dL/dq . qd`.
     pub fn lengthening_speed(&self, qd: &[T]) -> T {
         let (mb, kin) = (self.mb, self.kin);
+        if let Some((_, g)) = &self.function {
+            return g.iter().zip(qd).fold(T::zero(), |acc, (g, v)| acc + *g * *v);
+        }
         if self.wrapped {
             return self.wrapped_gradient().iter().zip(qd).fold(T::zero(), |acc, (g, v)| acc + *g * *v);
         }
@@ -745,6 +780,9 @@ impl<T: Real> ResolvedPath<'_, T> {
     /// active wrap, the exact derivative of [`Self::length`] (see the module documentation).
     pub fn length_gradient(&self) -> Vec<T> {
         let (mb, kin) = (self.mb, self.kin);
+        if let Some((_, g)) = &self.function {
+            return g.clone();
+        }
         if self.wrapped {
             return self.wrapped_gradient().clone();
         }

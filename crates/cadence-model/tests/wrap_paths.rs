@@ -28,7 +28,7 @@ fn paths(alg: WrapAlgorithm) -> Vec<(&'static str, GeometryPath)> {
     let cylq = wrap("cylq", 1, [0.0, -0.4, 0.0], [0.1, 0.2, 0.0], WrapShape::Cylinder { radius: 0.03, length: 0.2 }, Quadrant::Half { axis: 0, positive: true });
     let sph = wrap("sph", 2, [0.0, 0.0, 0.0], [0.0; 3], WrapShape::Sphere { radius: 0.04 }, Quadrant::All);
     let ell = wrap("ell", 1, [0.005, -0.4, 0.0], [0.2, -0.3, 0.4], WrapShape::Ellipsoid { radii: [0.045, 0.03, 0.035] }, Quadrant::All);
-    let mk = |wraps: Vec<PathWrap>| GeometryPath { points: pts(), wraps, wrap_algorithm: alg };
+    let mk = |wraps: Vec<PathWrap>| GeometryPath { points: pts(), wraps, wrap_algorithm: alg, function: None };
     vec![("cylinder", mk(vec![cyl.clone()])), ("cylinder +x", mk(vec![cylq])), ("sphere", mk(vec![sph.clone()])), ("ellipsoid", mk(vec![ell])), ("cylinder and sphere", mk(vec![cyl, sph]))]
 }
 

@@ -78,6 +78,9 @@ pub struct ModelEdits {
     /// `ModOpReplaceJointsWithWelds`: for a task that holds locked coordinates fixed, a locked
     /// joint and a weld give the same motion and the same loads on every other coordinate).
     pub weld_joints: Vec<String>,
+    /// A FunctionBasedPathSet file: the named muscles' paths replaced by its polynomial
+    /// lengths (Moco's `ModOpReplacePathsWithFunctionBasedPaths`).
+    pub function_based_paths: Option<std::path::PathBuf>,
 }
 
 /// `[model.move_joint]`: a translation added to a joint's location in its parent body's frame
@@ -189,6 +192,9 @@ pub fn apply_edits(model: &mut Model, edits: &ModelEdits) -> Result<(), String> 
                 d.active_force_width_scale = w;
             }
         }
+    }
+    if let Some(file) = &edits.function_based_paths {
+        cadence_osim::function_paths::apply_function_based_paths(model, file).map_err(|e| format!("model.function_based_paths: {e}"))?;
     }
     for name in &edits.weld_joints {
         let mb = &mut model.multibody;

@@ -134,3 +134,22 @@ fn emg_tracking_pulls_the_tracked_excitations_to_the_emg() {
         assert!(b < a, "{muscle}: {a} -> {b}");
     }
 }
+
+/// Moco's example as published (`walking-function-paths.toml`: its polynomial path fits): the
+/// objective within 2 % of Moco 4.6's 1.66585 on the same problem (tools/bench, docs/inverse.md);
+/// and joint reactions are refused with such paths.
+#[test]
+fn function_based_paths_bring_the_objective_to_mocos() {
+    let Some(d) = data() else { return };
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d/walking-function-paths.toml");
+    let loaded = study::load(&file, Some(&d)).unwrap();
+    let r = run::run_inverse(&loaded, &mut run::Quiet).unwrap();
+    assert!(matches!(r.solution.status, Status::Optimal), "{:?}", r.solution.status);
+    println!("objective {:.6} ({} iterations)", r.solution.objective, r.solution.iterations);
+    assert!((r.solution.objective - 1.66585).abs() < 0.02 * 1.66585, "{}", r.solution.objective);
+    let mut with_reactions = loaded.clone();
+    let study::Task::Inverse(t) = &mut with_reactions.study.task else { unreachable!("an inverse study") };
+    t.joint_reactions = vec!["walker_knee_r".into()];
+    let e = run::run_inverse(&with_reactions, &mut run::Quiet).err().unwrap();
+    assert!(e.contains("function-based path"), "{e}");
+}

@@ -19,8 +19,8 @@ const USAGE: &str = "usage: bench-inverse-walking [--data DIR] [--reps N] [--no-
   --data DIR                    the example3DWalking folder (default ../shared/data/moco-examples/example3DWalking)
   --reps N                      Cadence solves, best time kept (default 3)
   --no-moco                     Cadence only
-  --moco-function-based-paths   Moco with its example's polynomial paths (default: the model's geometry
-                                paths, the problem Cadence solves)";
+  --moco-function-based-paths   both tools with the example's polynomial paths (Moco's example as
+                                published; default: the model's geometry paths)";
 
 fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -61,7 +61,9 @@ fn main() -> ExitCode {
         eprintln!("error: {}: no subject_walk_scaled.osim there; pass --data DIR", data.display());
         return ExitCode::from(2);
     }
-    let study = root.join("examples/inverse3d/walking.toml");
+    // Both tools solve the same problem: with --moco-function-based-paths, Moco's example as
+    // published and Cadence's walking-function-paths.toml.
+    let study = root.join(if fbp { "examples/inverse3d/walking-function-paths.toml" } else { "examples/inverse3d/walking.toml" });
     let loaded = match cadence_studies::study::load(&study, Some(&data)) {
         Ok(l) => l,
         Err(e) => {

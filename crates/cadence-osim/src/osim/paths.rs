@@ -314,7 +314,7 @@ pub fn read_path<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, owner: N<'b, 'i>, report
         }
         wraps.push(PathWrap { object, method, range });
     }
-    Ok(GeometryPath { points, wraps, wrap_algorithm: ctx.algorithm })
+    Ok(GeometryPath { points, wraps, wrap_algorithm: ctx.algorithm, function: None })
 }
 
 /// Points closer than this (m) are taken as coincident.

@@ -356,6 +356,13 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
             joint_index(name, "task.joint_reactions")?;
         }
     }
+    // A function-based path loads no body: a reaction would leave its muscle out.
+    if !task.joint_reactions.is_empty() || !task.joint_load.is_empty() {
+        if let Some(m) = model.muscles.iter().find(|m| m.path.function.is_some()) {
+            let key = if task.joint_load.is_empty() { "task.joint_reactions" } else { "task.joint_load" };
+            return Err(format!("{key}: muscle '{}' has a function-based path, whose tension acts on coordinates, not on bodies, so joint reactions would leave it out: drop model.function_based_paths or the reactions", m.name));
+        }
+    }
     let model = Arc::new(loaded.model.clone());
     let prescribed = Arc::new(Prescribed::new(model.clone(), motion, loads, t0, load_joints));
     let acts = actuators(&model, &prescribed.rows, task)?;

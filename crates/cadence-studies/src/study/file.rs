@@ -125,11 +125,12 @@ impl<'de> Deserialize<'de> for ModelSpec {
                         "ignore_passive_fiber_forces" => edits.ignore_passive_fiber_forces = m.next_value()?,
                         "active_force_width_scale" => edits.active_force_width_scale = Some(m.next_value()?),
                         "weld_joints" => edits.weld_joints = m.next_value()?,
+                        "function_based_paths" => edits.function_based_paths = Some(m.next_value()?),
                         _ => return Err(de::Error::custom(format!("internal: key `{key}` taken but not read"))),
                     }
                     Ok(())
                 };
-                const KEYS: &[&str] = &["kind", "file", "wrap", "muscles", "springs_to_constraints", "rigid_tendons", "move_joint", "ignore_passive_fiber_forces", "active_force_width_scale", "weld_joints"];
+                const KEYS: &[&str] = &["kind", "file", "wrap", "muscles", "springs_to_constraints", "rigid_tendons", "move_joint", "ignore_passive_fiber_forces", "active_force_width_scale", "weld_joints", "function_based_paths"];
                 let mut passed = vec![];
                 let filter = KeyFilter { inner: map, keys: KEYS, take: &mut take, passed: &mut passed };
                 let rider = BikeRiderParams::deserialize(de::value::MapAccessDeserializer::new(filter))?;
@@ -368,6 +369,9 @@ fn resolve_paths(l: &mut LoadedStudy) -> Result<(), (String, String)> {
     let st = &mut l.study;
     if let ModelSource::Osim(f) = &mut st.model.source {
         resolve("model.file", &mut f.file)?;
+    }
+    if let Some(p) = &mut st.model.edits.function_based_paths {
+        resolve("model.function_based_paths", p)?;
     }
     match &mut st.task {
         Task::Cycling(task) => {
@@ -742,5 +746,37 @@ mod tests {
         ls.study.output.dir = Some("res".into());
         assert_eq!(ls.output_dir(None), Path::new("a/b/res"));
         assert_eq!(ls.output_dir(Some(Path::new("x"))), Path::new("x"));
+    }
+
+    /// `[task] kind = "inverse"`: its keys read wherever `kind` is written, its files resolved
+    /// against the study file, and what does not apply to it refused, naming the key.
+    #[test]
+    fn inverse_tasks_are_read_and_checked() {
+        let dir = std::env::temp_dir().join(format!("cadence-inverse-study-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in ["m.osim", "q.sto", "grf.xml"] {
+            std::fs::write(dir.join(f), "").unwrap();
+        }
+        let path = dir.join("s.toml");
+        let parse_in = |text: &str| parse(text, &path, None);
+        let base = "[model]\nkind = \"osim\"\nfile = \"m.osim\"\n[task]\nexternal_loads = \"grf.xml\"\nkinematics = \"q.sto\"\nkind = \"inverse\"\n";
+        let s = parse_in(base).unwrap();
+        let Task::Inverse(t) = &s.study.task else { panic!("an inverse task") };
+        assert_eq!(t.kinematics, dir.join("q.sto"));
+        assert_eq!(t.external_loads.as_deref(), Some(dir.join("grf.xml").as_path()));
+        assert_eq!(t.excitation_bounds, [0.01, 1.0]);
+        // A cycling key is not an inverse task's.
+        let e = parse_in(&format!("{base}cadence_rpm = 90\n")).unwrap_err();
+        assert!(e.to_string().contains("cadence_rpm") && e.line.is_some(), "{e}");
+        // The built-in rider has no kinematics to prescribe.
+        let e = parse_in("[task]\nkind = \"inverse\"\nkinematics = \"q.sto\"\n").unwrap_err();
+        assert!(e.to_string().contains("needs an OpenSim model"), "{e}");
+        let e = parse_in(&format!("{base}[[sweep.cases]]\nname = \"a\"\n")).unwrap_err();
+        assert!(e.to_string().contains("sweeps of inverse tasks"), "{e}");
+        let e = parse_in(&format!("{base}reserves_optimal_force = -1\n")).unwrap_err();
+        assert!(e.to_string().contains("task.reserves_optimal_force = -1"), "{e}");
+        let e = parse_in(&base.replace("q.sto", "missing.sto")).unwrap_err();
+        assert!(e.to_string().contains("task.kinematics") && e.to_string().contains("no such file"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }
