@@ -6,7 +6,7 @@ use cadence_osim::eval::{evaluate_osim, format_csv, EvalOptions, Pose, WrapAlgor
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-pub const USAGE: &str = "cadence eval <model.osim> [--pose FILE.sto|default] [--time T] [--activation A] [--wrap geodesic|opensim] [--round-like-opensim4] [--out FILE.csv]";
+pub const USAGE: &str = "cadence eval <model.osim> [--pose FILE.sto|default] [--time T] [--activation A] [--wrap geodesic|opensim] [--round-like-opensim4] [--function-based-paths FILE.xml] [--out FILE.csv]";
 
 /// Parse the arguments of `cadence eval` (after the command name).
 pub fn parse(args: &[String]) -> Result<(PathBuf, EvalOptions, Option<PathBuf>), String> {
@@ -41,6 +41,7 @@ pub fn parse(args: &[String]) -> Result<(PathBuf, EvalOptions, Option<PathBuf>),
                 }
             }
             "--round-like-opensim4" => options.read.round_like_opensim4_upgrade = true,
+            "--function-based-paths" => options.function_based_paths = Some(PathBuf::from(value("--function-based-paths")?)),
             "--out" | "-o" => out = Some(PathBuf::from(value("--out")?)),
             s if s.starts_with('-') && s.len() > 1 => return Err(format!("unknown option `{s}` for `cadence eval`")),
             s => {

@@ -159,3 +159,35 @@ fn bad_input_is_exit_2_naming_file_and_item() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// `--function-based-paths`: Moco's example3DWalking model with its polynomial paths, lengths and
+/// moment arms at the default pose against OpenSim 4.6 (the fixture of
+/// tools/reference/osim_function_paths_reference.py, sample 0).
+#[test]
+fn function_based_paths_at_the_default_pose_match_opensim() {
+    let data = data_or_skip!();
+    let dir = data.join("moco-examples/example3DWalking");
+    let model = dir.join("subject_walk_scaled.osim");
+    let paths = dir.join("subject_walk_scaled_FunctionBasedPathSet.xml");
+    let o = cadence(&["eval", model.to_str().unwrap(), "--function-based-paths", paths.to_str().unwrap()]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{err}");
+    let t = table(&out);
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cadence-osim/tests/fixtures/subject_walk_scaled_fbp.csv");
+    let fixture = std::fs::read_to_string(&p).unwrap();
+    let mut checked = 0;
+    for l in fixture.lines().skip(1).filter(|l| l.starts_with("0,")) {
+        let f: Vec<&str> = l.split(',').collect();
+        let want: f64 = f[4].parse().unwrap();
+        let got = match f[1] {
+            "length" => t[&key("muscle", f[2], "length", "")],
+            "ma" => t[&key("muscle", f[2], "moment_arm", f[3])],
+            _ => continue,
+        };
+        assert!((got - want).abs() < 1e-12, "{} {} {}: Cadence {got}, OpenSim {want}", f[1], f[2], f[3]);
+        checked += 1;
+    }
+    assert_eq!(checked, 80 + 198, "every length and moment arm of sample 0");
+    let bad = cadence(&["eval", model.to_str().unwrap(), "--function-based-paths", "/nonexistent.xml"]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -30,11 +30,13 @@ pub struct EvalOptions {
     /// Activation of every muscle.
     pub activation: f64,
     pub read: ReadOptions,
+    /// A FunctionBasedPathSet file whose polynomial paths replace the named muscles' paths.
+    pub function_based_paths: Option<std::path::PathBuf>,
 }
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        EvalOptions { pose: Pose::Default, time: None, activation: 0.5, read: ReadOptions::default() }
+        EvalOptions { pose: Pose::Default, time: None, activation: 0.5, read: ReadOptions::default(), function_based_paths: None }
     }
 }
 
@@ -89,7 +91,10 @@ impl ModelEvaluation {
 /// pose file and the item (coordinate column, time, muscle).
 pub fn evaluate_osim(path: &Path, options: &EvalOptions) -> Result<ModelEvaluation> {
     let model = read_osim(path, &options.read)?;
-    let cadence = model.to_model()?;
+    let mut cadence = model.to_model()?;
+    if let Some(f) = &options.function_based_paths {
+        crate::function_paths::apply_function_based_paths(&mut cadence, f)?;
+    }
     if !options.activation.is_finite() || !(0.0..=1.0).contains(&options.activation) {
         return Err(Error::file(path, format!("activation {} is outside [0, 1]", options.activation)));
     }
