@@ -95,6 +95,7 @@ fn compare(stem: &str, rel_path: &str, scope: Scope, pose: PoseSample) -> Option
         time,
         activation: get(s, "activation", ""),
         read: ReadOptions { round_like_opensim4_upgrade: true, wrap_algorithm: WrapAlgorithm::OpenSim, ..Default::default() },
+        function_based_paths: None,
     };
     let ev = evaluate_osim(&path, &options).unwrap_or_else(|e| panic!("{stem}: {e}"));
     assert_eq!(ev.evaluation.time, get(s, "time", ""), "{stem} sample {k}: time");
