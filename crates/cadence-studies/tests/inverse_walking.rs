@@ -41,10 +41,17 @@ fn moco_inverse_walking_converges() {
             assert!(a.peak < 1.0, "{} peaks at {}", a.name, a.peak);
         }
     }
-    // Moco 4.6 on the same problem with function-based paths: 1.66585 (tools/bench); the
-    // geometry paths used here differ from those polynomial fits, so the objective is close,
-    // not equal (docs/inverse.md).
-    assert!((sol.objective - 1.66585).abs() < 0.1 * 1.66585, "objective {}", sol.objective);
+    // At MocoInverse's tolerance 1e-3 the solvers stop at different distances from the optimum;
+    // solved to 1e-6 the objective is within 1 % of Moco 4.6's 1.59918 on the same problem and
+    // geometry paths (tools/bench; measured 1.60644, the rest OpenSim's knee velocity terms in the
+    // pelvis residuals, docs/inverse.md).
+    let mut tight = loaded.clone();
+    tight.study.solver.tol = 1e-6;
+    tight.study.solver.constr_viol_tol = 1e-6;
+    let r = run::run_inverse(&tight, &mut run::Quiet).unwrap();
+    assert!(matches!(r.solution.status, Status::Optimal), "{:?}", r.solution.status);
+    assert!((r.solution.objective - 1.59918).abs() < 0.01 * 1.59918, "objective {}", r.solution.objective);
+    assert!(r.solution.objective < sol.objective);
 }
 
 /// The joint-load goal on both knees (Clancy et al.'s tibiofemoral penalty) lowers the peak knee
