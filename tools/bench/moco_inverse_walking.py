@@ -23,7 +23,7 @@ gastrocnemius x0.87 (gasmed_r and gaslat_r), tibialis_anterior x0.37 (tibant_r).
 
 Usage (any working directory):
   python3 tools/bench/moco_inverse_walking.py [--data DIR] [--out DIR]
-      [--variant inverse|emg] [--no-function-based-paths]
+      [--variant inverse|emg] [--no-function-based-paths] [--tolerance T]
 
 Writes OUT/moco_solution.sto (with the prescribed kinematics inserted, as
 MocoInverse.solve() does), OUT/moco_setup.json (every setting and model number
@@ -243,6 +243,9 @@ def main():
     ap.add_argument("--out", default="/tmp/moco_inverse")
     ap.add_argument("--variant", choices=["inverse", "emg"], default="inverse")
     ap.add_argument("--no-function-based-paths", action="store_true")
+    # MocoInverse's convergence and constraint tolerance (its default 1e-3), to compare the
+    # tools' optima rather than where each stops.
+    ap.add_argument("--tolerance", type=float, default=1e-3)
     args = ap.parse_args()
     args.data = os.path.abspath(args.data)
     out = os.path.abspath(args.out)
@@ -264,6 +267,8 @@ def main():
     inverse.set_final_time(1.61)
     inverse.set_mesh_interval(0.02)
     inverse.set_kinematics_allow_extra_columns(True)
+    inverse.set_convergence_tolerance(args.tolerance)
+    inverse.set_constraint_tolerance(args.tolerance)
 
     log_path = os.path.join(out, "solver_log.txt")
     with CaptureFd1(log_path):
