@@ -14,13 +14,15 @@ use std::time::Instant;
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-const USAGE: &str = "usage: bench-inverse-walking [--data DIR] [--reps N] [--no-moco] [--moco-function-based-paths]
+const USAGE: &str = "usage: bench-inverse-walking [--data DIR] [--reps N] [--no-moco] [--moco-function-based-paths] [--tolerance T]
 
   --data DIR                    the example3DWalking folder (default ../shared/data/moco-examples/example3DWalking)
   --reps N                      Cadence solves, best time kept (default 3)
   --no-moco                     Cadence only
   --moco-function-based-paths   both tools with the example's polynomial paths (Moco's example as
-                                published; default: the model's geometry paths)";
+                                published; default: the model's geometry paths)
+  --tolerance T                 both tools' convergence and constraint tolerance (default MocoInverse's
+                                1e-3; at 1e-3 the two solvers stop at different distances from the optimum)";
 
 fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -45,12 +47,20 @@ fn main() -> ExitCode {
     let root = repo_root();
     let mut data = root.join("../shared/data/moco-examples/example3DWalking");
     let (mut reps, mut moco, mut fbp) = (3usize, true, false);
+    let mut tolerance: Option<f64> = None;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--data" => data = PathBuf::from(args.next().unwrap_or_default()),
             "--reps" => reps = args.next().and_then(|v| v.parse().ok()).filter(|&n| n > 0).unwrap_or(3),
             "--no-moco" => moco = false,
             "--moco-function-based-paths" => fbp = true,
+            "--tolerance" => match args.next().and_then(|v| v.parse::<f64>().ok()).filter(|t| *t > 0.0 && *t < 1.0) {
+                Some(t) => tolerance = Some(t),
+                None => {
+                    eprintln!("--tolerance needs a number in (0, 1)\n{USAGE}");
+                    return ExitCode::from(2);
+                }
+            },
             _ => {
                 eprintln!("{USAGE}");
                 return ExitCode::from(2);
@@ -64,13 +74,17 @@ fn main() -> ExitCode {
     // Both tools solve the same problem: with --moco-function-based-paths, Moco's example as
     // published and Cadence's walking-function-paths.toml.
     let study = root.join(if fbp { "examples/inverse3d/walking-function-paths.toml" } else { "examples/inverse3d/walking.toml" });
-    let loaded = match cadence_studies::study::load(&study, Some(&data)) {
+    let mut loaded = match cadence_studies::study::load(&study, Some(&data)) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }
     };
+    if let Some(t) = tolerance {
+        loaded.study.solver.tol = t;
+        loaded.study.solver.constr_viol_tol = t;
+    }
     // Cadence: best of `reps` whole runs (model load, build, solve).
     let mut best: Option<(Side, run::InverseRunResult)> = None;
     for _ in 0..reps {
@@ -89,7 +103,7 @@ fn main() -> ExitCode {
     }
     let (cad, r) = best.expect("at least one run");
     let t = &r.solution.timing;
-    println!("# Moco 4.6 exampleMocoInverse ({} cores)", cores());
+    println!("# Moco 4.6 exampleMocoInverse ({} cores, tolerance {:e})", cores(), tolerance.unwrap_or(1e-3));
     println!("cadence: {}, {} iterations, objective {:.6}, {:.2} s wall (best of {reps}; build {:.2} s, evaluation {:.2} s, solver {:.2} s)", cad.status, cad.iterations, cad.objective, cad.wall_s, r.build_time_s, t.evaluation_s(), t.solver_s);
     if !moco {
         return ExitCode::SUCCESS;
@@ -100,6 +114,9 @@ fn main() -> ExitCode {
     cmd.arg(&script).arg("--data").arg(&data).arg("--out").arg(&out);
     if !fbp {
         cmd.arg("--no-function-based-paths");
+    }
+    if let Some(t) = tolerance {
+        cmd.arg("--tolerance").arg(t.to_string());
     }
     let output = match cmd.output() {
         Ok(o) => o,
