@@ -112,13 +112,10 @@ impl ExternalLoads {
 
     /// Every force at time `t` (linear between samples; `t` must be inside the data's range).
     pub fn at(&self, t: f64) -> std::result::Result<Vec<ExternalForceValue>, String> {
-        let times = &self.table.time;
-        let [first, last] = self.time_range();
-        if !(t >= first && t <= last) {
+        let Some((i, w)) = crate::storage::bracket(&self.table.time, t) else {
+            let [first, last] = self.time_range();
             return Err(format!("time {t} s is outside the force data's range [{first}, {last}] s ({})", self.data_file.display()));
-        }
-        let i = times.partition_point(|&x| x <= t).saturating_sub(1).min(times.len() - 2);
-        let w = (t - times[i]) / (times[i + 1] - times[i]);
+        };
         let value = |c: usize| self.table.columns[c][i] * (1.0 - w) + self.table.columns[c][i + 1] * w;
         let triple = |cols: Option<[usize; 3]>| cols.map(|c| [value(c[0]), value(c[1]), value(c[2])]);
         Ok(self

@@ -111,6 +111,18 @@ impl Table {
     }
 }
 
+/// Rows `i` and `i + 1` around `t` in strictly increasing `times`, with the weight `w` of row
+/// `i + 1` (linear interpolation: `(1 - w) y_i + w y_{i+1}`); `None` outside the range or with
+/// fewer than two rows.
+pub fn bracket(times: &[f64], t: f64) -> Option<(usize, f64)> {
+    let (first, last) = (*times.first()?, *times.last()?);
+    if times.len() < 2 || !(t >= first && t <= last) {
+        return None;
+    }
+    let i = times.partition_point(|&x| x <= t).saturating_sub(1).min(times.len() - 2);
+    Some((i, (t - times[i]) / (times[i + 1] - times[i])))
+}
+
 /// Read a `.sto` or `.mot` file.
 pub fn read_storage(path: impl AsRef<Path>) -> Result<Table> {
     let path = path.as_ref();

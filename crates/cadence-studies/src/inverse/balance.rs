@@ -52,10 +52,7 @@ impl Balance {
             let mp = &p.muscles[m];
             let r = mp.moment_arms[self.row];
             if self.affine {
-                let muscle = &self.model.muscles[m];
-                let f0 = muscle.rigid(0.0, mp.length, mp.lengthening_speed).tendon_force;
-                let f1 = muscle.rigid(1.0, mp.length, mp.lengthening_speed).tendon_force;
-                out.extend([f0 * r, (f1 - f0) * r]);
+                out.extend([mp.tension_at_zero * r, mp.tension_slope * r]);
             } else {
                 out.extend([mp.length, mp.lengthening_speed, r]);
             }

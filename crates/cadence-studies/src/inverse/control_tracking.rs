@@ -50,12 +50,7 @@ impl Reference {
 
     /// The reference at `t` (`None` outside the table).
     pub fn at(&self, t: f64) -> Option<f64> {
-        let (first, last) = (self.time[0], *self.time.last()?);
-        if !(t >= first && t <= last) {
-            return None;
-        }
-        let i = self.time.partition_point(|&x| x <= t).saturating_sub(1).min(self.time.len() - 2);
-        let w = (t - self.time[i]) / (self.time[i + 1] - self.time[i]);
+        let (i, w) = cadence_osim::storage::bracket(&self.time, t)?;
         Some(self.values[i] * (1.0 - w) + self.values[i + 1] * w)
     }
 }

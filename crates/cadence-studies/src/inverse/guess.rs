@@ -37,12 +37,9 @@ pub fn static_optimization(
         let mut b = p.required.clone();
         let mut cols: Vec<Vec<f64>> = vec![vec![0.0; nr]; nm + na];
         for (m, mp) in p.muscles.iter().enumerate() {
-            let muscle = &model.muscles[m];
-            let f0 = muscle.rigid(0.0, mp.length, mp.lengthening_speed).tendon_force;
-            let f1 = muscle.rigid(1.0, mp.length, mp.lengthening_speed).tendon_force;
             for &r in &pre.spanned_rows[m] {
-                b[r] -= f0 * mp.moment_arms[r];
-                cols[m][r] = (f1 - f0) * mp.moment_arms[r];
+                b[r] -= mp.tension_at_zero * mp.moment_arms[r];
+                cols[m][r] = mp.tension_slope * mp.moment_arms[r];
             }
         }
         for (k, a) in actuators.iter().enumerate() {

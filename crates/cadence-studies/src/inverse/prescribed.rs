@@ -82,6 +82,10 @@ pub struct MusclePoint {
     pub lengthening_speed: f64,
     /// Moment arm on each independent coordinate (row order of [`PointData::required`]).
     pub moment_arms: Vec<f64>,
+    /// Rigid-tendon tension (N) at activation 0, and its increase to activation 1: the tension
+    /// itself for DeGroote muscles (affine in activation), its chord otherwise.
+    pub tension_at_zero: f64,
+    pub tension_slope: f64,
 }
 
 /// Everything known at one instant.
@@ -254,11 +258,14 @@ impl Prescribed {
             .muscles
             .iter()
             .map(|m| {
-                let l = m.path.length(mb, &kin, &q);
-                let grad = m.path.length_gradient(mb, &kin, &q);
+                // One resolution of the path (its wrapping) for both length and gradient.
+                let path = m.path.at(mb, &kin, &q);
+                let (l, grad) = (path.length(), path.length_gradient());
                 let v: f64 = grad.iter().zip(&qd).map(|(g, v)| g * v).sum();
                 let arms: Vec<f64> = grad.iter().map(|g| -g).collect();
-                MusclePoint { length: l, lengthening_speed: v, moment_arms: self.rows.project(model, &q, &arms) }
+                let f0 = m.rigid(0.0, l, v).tendon_force;
+                let f1 = m.rigid(1.0, l, v).tendon_force;
+                MusclePoint { length: l, lengthening_speed: v, moment_arms: self.rows.project(model, &q, &arms), tension_at_zero: f0, tension_slope: f1 - f0 }
             })
             .collect::<Vec<MusclePoint>>();
         let reactions = self.affine_reactions(&kin, &q, &passive_loads, &muscles);
@@ -301,16 +308,13 @@ impl Prescribed {
                 let mut c = motion[*j].map(|(f, _)| v(f)).unwrap_or([0.0; 3]);
                 let mut g = vec![];
                 for &m in muscles {
-                    let muscle = &model.muscles[m];
-                    let (l, speed) = (paths[m].length, paths[m].lengthening_speed);
-                    let f0 = muscle.rigid(0.0, l, speed).tendon_force;
-                    let f1 = muscle.rigid(1.0, l, speed).tendon_force;
-                    let unit = muscle.path.generalized_forces(mb, kin, q, 1.0).loads;
+                    let (f0, slope) = (paths[m].tension_at_zero, paths[m].tension_slope);
+                    let unit = model.muscles[m].path.generalized_forces(mb, kin, q, 1.0).loads;
                     let d = mb.load_wrenches(kin, &unit)[*j].map(|(f, _)| v(f)).unwrap_or([0.0; 3]);
                     for k in 0..3 {
                         c[k] += f0 * d[k];
                     }
-                    g.push([(f1 - f0) * d[0], (f1 - f0) * d[1], (f1 - f0) * d[2]]);
+                    g.push([slope * d[0], slope * d[1], slope * d[2]]);
                 }
                 super::joint_load::AffineReaction { c, g }
             })
