@@ -8,16 +8,16 @@ use cadence_studies::study::summary::InverseSummary;
 
 pub fn html(title: &str, s: &InverseSummary, r: &InverseRunResult) -> String {
     let mut rows = vec![
-        vec!["status".into(), format!("{} ({})", s.status, s.status_message)],
-        vec!["iterations".into(), s.iterations.to_string()],
-        vec!["objective".into(), format!("{:.6}", s.objective)],
+        vec!["status".into(), format!("{} ({})", s.run.status, s.run.status_message)],
+        vec!["iterations".into(), s.run.iterations.to_string()],
+        vec!["objective".into(), format!("{:.6}", s.run.objective)],
         vec!["time".into(), format!("{:.4} to {:.4} s", s.initial_time, s.final_time)],
         vec!["max equilibrium error".into(), format!("{:.2e}", s.max_equilibrium_error)],
-        vec!["max constraint violation".into(), format!("{:.2e} ({})", s.max_violation, s.worst_constraint)],
-        vec!["solve time".into(), format!("{:.2} s ({} cores)", s.solve_time_s, s.cores)],
-        vec!["mesh".into(), format!("{} nodes, {}", s.nodes, s.scheme)],
+        vec!["max constraint violation".into(), format!("{:.2e} ({})", s.run.max_violation, s.run.worst_constraint)],
+        vec!["solve time".into(), format!("{:.2} s ({} cores)", s.run.solve_time_s, s.run.cores)],
+        vec!["mesh".into(), format!("{} nodes, {}", s.run.nodes, s.run.scheme)],
     ];
-    for (g, v) in &s.term_groups {
+    for (g, v) in &s.run.term_groups {
         rows.push(vec![format!("  {g} term"), format!("{v:.6}")]);
     }
     let mut body = table(&["".into(), "value".into()], &rows);

@@ -6,6 +6,7 @@
 mod bench;
 mod eval;
 mod inspect;
+mod gait_report;
 mod inverse_report;
 mod grid_map;
 mod report;

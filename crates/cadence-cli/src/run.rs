@@ -150,6 +150,9 @@ pub fn run(study_path: &Path, out: Option<&Path>, data: Option<&Path>) -> ExitCo
     if matches!(loaded.study.task, study::Task::Inverse(_)) {
         return run_inverse(&loaded, &dir);
     }
+    if matches!(loaded.study.task, study::Task::Gait(_)) {
+        return run_gait(&loaded, &dir);
+    }
     let r = match run::run(&loaded, &mut Printer) {
         Ok(r) => r,
         Err(e) => {
@@ -183,6 +186,27 @@ fn finish(files: &std::collections::BTreeMap<String, String>, success: bool, sta
     }
 }
 
+/// The results table of an inverse or gait run: the shared rows around the task's own (`rows`
+/// prints those), then the files and the exit code.
+fn print_and_finish(run: &summary::RunFields, rows: impl FnOnce(&dyn Fn(&str, String))) -> ExitCode {
+    let row = |k: &str, v: String| println!("  {k:<32} {v}");
+    println!();
+    println!("Results");
+    row("status", format!("{} - {}", run.status, run.status_message));
+    row("iterations", run.iterations.to_string());
+    row("objective", format!("{:.6e}", run.objective));
+    for (name, v) in &run.term_groups {
+        row(&format!("  {name}"), format!("{v:.6e}"));
+    }
+    rows(&row);
+    row("max constraint violation", format!("{:.2e} ({})", run.max_violation, run.worst_constraint));
+    row("solve time", format!("{:.2} s (evaluation {:.2} s, solver {:.2} s), {} cores", run.solve_time_s, run.timing.evaluation_s, run.timing.solver_s, run.cores));
+    for w in &run.warnings {
+        row("warning", w.clone());
+    }
+    finish(&run.files, run.success, &run.status)
+}
+
 /// `cadence run` of an inverse study.
 fn run_inverse(loaded: &LoadedStudy, dir: &Path) -> ExitCode {
     let r = match run::run_inverse(loaded, &mut Printer) {
@@ -200,27 +224,46 @@ fn run_inverse(loaded: &LoadedStudy, dir: &Path) -> ExitCode {
             return ExitCode::from(EXIT_SOLVE_FAILED);
         }
     };
-    let row = |k: &str, v: String| println!("  {k:<32} {v}");
-    println!();
-    println!("Results");
-    row("status", format!("{} - {}", s.status, s.status_message));
-    row("iterations", s.iterations.to_string());
-    row("objective", format!("{:.6e}", s.objective));
-    for (name, v) in &s.term_groups {
-        row(&format!("  {name}"), format!("{v:.6e}"));
-    }
-    let reserves: Vec<_> = s.actuators.iter().filter(|a| a.reserve).collect();
-    if let Some(worst) = reserves.iter().max_by(|a, b| a.rms.total_cmp(&b.rms)) {
-        row("largest reserve (RMS)", format!("{} {:.3} (peak {:.3}; all in summary.json)", worst.name, worst.rms, worst.peak));
-    }
-    row("max equilibrium error", format!("{:.2e}", s.max_equilibrium_error));
-    row("max constraint violation", format!("{:.2e} ({})", s.max_violation, s.worst_constraint));
-    let t = &r.solution.timing;
-    row("solve time", format!("{:.2} s (evaluation {:.2} s, solver {:.2} s), {} cores", s.solve_time_s, t.evaluation_s(), t.solver_s, s.cores));
-    for w in &s.warnings {
-        row("warning", w.clone());
-    }
-    finish(&s.files, s.success, &s.status)
+    print_and_finish(&s.run, |row| {
+        let reserves: Vec<_> = s.actuators.iter().filter(|a| a.reserve).collect();
+        if let Some(worst) = reserves.iter().max_by(|a, b| a.rms.total_cmp(&b.rms)) {
+            row("largest reserve (RMS)", format!("{} {:.3} (peak {:.3}; all in summary.json)", worst.name, worst.rms, worst.peak));
+        }
+        row("max equilibrium error", format!("{:.2e}", s.max_equilibrium_error));
+    })
+}
+
+/// `cadence run` of a gait study.
+fn run_gait(loaded: &LoadedStudy, dir: &Path) -> ExitCode {
+    let r = match run::run_gait(loaded, &mut Printer) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let title = format!("Cadence: {}", loaded.path.display());
+    let s = match summary::write_gait_run(dir, loaded, &r, &["report.html"], |s| vec![crate::gait_report::html(&title, s, &r)]) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_SOLVE_FAILED);
+        }
+    };
+    print_and_finish(&s.run, |row| {
+        let g = &s.gait;
+        row("duration", format!("{:.4} s", g.duration_s));
+        row("average speed", format!("{:.4} m/s (centre of mass)", g.average_speed_m_s));
+        row("stride length / time", format!("{:.4} m / {:.4} s", g.stride_length_m, g.stride_time_s));
+        row("largest symmetry error", format!("{:.2e} ({})", g.max_symmetry_error, g.worst_symmetry_row));
+        for f in &g.feet {
+            row(&format!("peak vertical force {}", f.foot), format!("{:.1} N ({:.2} BW)", f.peak_vertical_force_n, f.peak_vertical_force_bw));
+        }
+        if let Some(st) = &g.steps {
+            row("step length asymmetry", format!("{:.4} ({:.4} / {:.4} m)", st.step_length_asymmetry, st.step_length_m[0], st.step_length_m[1]));
+            row("step time asymmetry", format!("{:.4} ({:.4} / {:.4} s)", st.step_time_asymmetry, st.step_time_s[0], st.step_time_s[1]));
+        }
+    })
 }
 
 /// What `cadence sweep` was asked to do.

@@ -222,6 +222,16 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             ForceElement::ExpressionBasedCoordinateForce(f) => vec![f.coordinate],
             ForceElement::PathSpring(s) => s.path.coordinates_spanned(mb),
             ForceElement::PrescribedForce(f) => mb.coordinates_moving(f.body),
+            // A contact moves only with its sphere's and its half-space's bodies (a foot and
+            // the ground): a block over those coordinates, not the whole model.
+            ForceElement::SmoothSphereHalfSpaceForce(cadence_model::force::SmoothSphereHalfSpaceForce { geometry: g, .. })
+            | ForceElement::HuntCrossleyForce(cadence_model::force::HuntCrossleyForce { geometry: g, .. }) => {
+                let mut v = mb.coordinates_moving(g.sphere_body);
+                v.extend(mb.coordinates_moving(g.half_space_body));
+                v.sort_unstable();
+                v.dedup();
+                v
+            }
             ForceElement::CoordinateActuator(_) | ForceElement::PointActuator(_) | ForceElement::TorqueActuator(_) | ForceElement::PathActuator(_) => {
                 return Err(format!(
                     "force '{}' is an actuator; the implicit formulation takes actuators through its options (ImplicitOptions::actuators), not from the model's forces yet",

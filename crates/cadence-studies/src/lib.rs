@@ -7,6 +7,7 @@ pub mod bike_rider;
 pub mod cycling;
 pub use cadence_formulation as formulation;
 pub mod goals;
+pub mod gait;
 pub mod inverse;
 pub mod rider_pose;
 pub mod source;

@@ -32,16 +32,11 @@ impl VectorFn for PassiveForceBlock {
         let zero = vec![T::zero(); nq];
         let kin = mb.kinematics_masked(&q, &qd, &zero, Some(&self.mask));
         let applied = self.model.forces[self.element].apply(mb, &kin, &q, &qd, T::cst(p[0]), T::zero());
-        // With zero speed, acceleration and gravity, inverse dynamics is -J^T loads.
-        let kin0 = mb.kinematics_masked(&q, &zero, &zero, Some(&self.mask));
-        let tau = mb.inverse_dynamics_with(&kin0, &applied.loads, false);
+        // J^T loads (point Jacobians of this kinematics) plus the direct generalised forces.
+        let mut tau = vec![T::zero(); nq];
+        applied.add_generalized(mb, &kin, &mut tau);
         for (j, &c) in self.coords.iter().enumerate() {
-            out[j] = -tau[c];
-        }
-        for (c, f) in &applied.generalized {
-            if let Some(j) = self.coords.iter().position(|k| k == c) {
-                out[j] += *f;
-            }
+            out[j] = tau[c];
         }
     }
 }

@@ -82,6 +82,26 @@ pub struct DefectScale {
     pub equations_of_motion: f64,
 }
 
+impl DefectScale {
+    /// Every factor positive and finite.
+    pub fn validate(&self) -> Result<(), String> {
+        let ds = self;
+        for (key, v) in [
+            ("coordinates", ds.coordinates),
+            ("speeds", ds.speeds),
+            ("activations", ds.activations),
+            ("fiber_lengths", ds.fiber_lengths),
+            ("tendon_forces", ds.tendon_forces),
+            ("equations_of_motion", ds.equations_of_motion),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("task.defect_scale.{key} = {v} must be a positive number"));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for DefectScale {
     fn default() -> Self {
         DefectScale { coordinates: 1.0, speeds: 1.0, activations: 1.0, fiber_lengths: 1.0, tendon_forces: 1.0, equations_of_motion: 1.0 }
@@ -232,19 +252,7 @@ impl CyclingTask {
                 return Err(format!("task.bounds[{i}]: lower {} is above upper {}", b.lower, b.upper));
             }
         }
-        let ds = &self.defect_scale;
-        for (key, v) in [
-            ("coordinates", ds.coordinates),
-            ("speeds", ds.speeds),
-            ("activations", ds.activations),
-            ("fiber_lengths", ds.fiber_lengths),
-            ("tendon_forces", ds.tendon_forces),
-            ("equations_of_motion", ds.equations_of_motion),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(format!("task.defect_scale.{key} = {v} must be a positive number"));
-            }
-        }
+        self.defect_scale.validate()?;
         for (i, g) in self.tracking.iter().enumerate() {
             g.validate(&format!("task.tracking[{i}]"))?;
         }
@@ -459,7 +467,7 @@ pub fn build_rider(params: &crate::bike_rider::BikeRiderParams, task: &CyclingTa
 }
 
 /// `[[task.bounds]]` by variable name, in order.
-fn apply_bounds(problem: &mut Problem, bounds: &[BoundSpec]) -> Result<(), String> {
+pub(crate) fn apply_bounds(problem: &mut Problem, bounds: &[BoundSpec]) -> Result<(), String> {
     for (i, b) in bounds.iter().enumerate() {
         let mut hits = 0;
         for v in problem.states.iter_mut().chain(problem.controls.iter_mut()) {
@@ -476,7 +484,7 @@ fn apply_bounds(problem: &mut Problem, bounds: &[BoundSpec]) -> Result<(), Strin
     Ok(())
 }
 
-fn apply_defect_scale(problem: &mut Problem, vars: &VariableLayout, ds: &DefectScale) {
+pub(crate) fn apply_defect_scale(problem: &mut Problem, vars: &VariableLayout, ds: &DefectScale) {
     for (indices, scale) in [(&vars.q, ds.coordinates), (&vars.qd, ds.speeds), (&vars.a, ds.activations)] {
         for &i in indices {
             problem.defect_scale[i] = scale;

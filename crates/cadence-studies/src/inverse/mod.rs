@@ -281,9 +281,8 @@ fn actuators(model: &Model, rows: &prescribed::Rows, task: &InverseTask) -> Resu
 }
 
 /// The kinematics table's columns in model coordinate order (`None` for a coordinate it lacks).
-fn kinematics_columns(loaded: &LoadedModel, table: &cadence_osim::Table, model: &Model) -> Result<Vec<Option<Vec<f64>>>, String> {
+pub(crate) fn kinematics_columns(osim: Option<&cadence_osim::OsimModel>, table: &cadence_osim::Table, model: &Model) -> Vec<Option<Vec<f64>>> {
     let mb = &model.multibody;
-    let osim = loaded.osim.as_ref();
     let mut cols = vec![];
     for (c, coord) in mb.coordinates.iter().enumerate() {
         let mut names = vec![coord.name.clone()];
@@ -296,7 +295,7 @@ fn kinematics_columns(loaded: &LoadedModel, table: &cadence_osim::Table, model: 
         });
         cols.push(col);
     }
-    Ok(cols)
+    cols
 }
 
 /// Build the inverse problem for `task` on a loaded model.
@@ -314,7 +313,7 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
         return Err(format!("muscle '{}' has a compliant tendon; the inverse task needs rigid tendons so far (model.rigid_tendons = true)", m.name));
     }
     let table = cadence_osim::read_storage(&task.kinematics).map_err(|e| e.to_string())?;
-    let columns = kinematics_columns(&loaded, &table, model)?;
+    let columns = kinematics_columns(loaded.osim.as_ref(), &table, model);
     let motion = PrescribedMotion::new(model, &table.time, columns).map_err(|e| format!("{}: {e}", task.kinematics.display()))?;
     let [t_first, t_last] = motion.time_range;
     let t0 = task.initial_time.unwrap_or(t_first);

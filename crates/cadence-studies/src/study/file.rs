@@ -10,6 +10,7 @@
 use super::{MeshSpec, Study, Task, NODES_MAX, NODES_MIN};
 use crate::bike_rider::BikeRiderParams;
 use crate::cycling::CyclingTask;
+use crate::gait::GaitTask;
 use crate::inverse::InverseTask;
 use crate::source::{ModelEdits, ModelSource, ModelSpec, OsimFile};
 use cadence_nlp::SolverOptions;
@@ -164,6 +165,7 @@ enum TaskKind {
     #[default]
     Cycling,
     Inverse,
+    Gait,
 }
 
 thread_local! {
@@ -205,6 +207,7 @@ impl<'de> Deserialize<'de> for Task {
                 let task = match expected {
                     TaskKind::Cycling => Task::Cycling(CyclingTask::deserialize(de::value::MapAccessDeserializer::new(filter))?),
                     TaskKind::Inverse => Task::Inverse(InverseTask::deserialize(de::value::MapAccessDeserializer::new(filter))?),
+                    TaskKind::Gait => Task::Gait(GaitTask::deserialize(de::value::MapAccessDeserializer::new(filter))?),
                 };
                 if kind.unwrap_or_default() != expected {
                     return Err(de::Error::custom("task.kind changed between readings of the file"));
@@ -394,6 +397,20 @@ fn resolve_paths(l: &mut LoadedStudy) -> Result<(), (String, String)> {
                 resolve("task.external_loads", p)?;
             }
         }
+        Task::Gait(task) => {
+            if let Some(t) = &mut task.state_tracking {
+                resolve("task.state_tracking.reference", &mut t.reference)?;
+            }
+            if let Some(t) = &mut task.contact_tracking {
+                resolve("task.contact_tracking.external_loads", &mut t.external_loads)?;
+            }
+            if let Some(p) = &mut task.guess.states {
+                resolve("task.guess.states", p)?;
+            }
+            if let Some(p) = &mut task.guess.controls {
+                resolve("task.guess.controls", p)?;
+            }
+        }
     }
     if let Some(p) = &mut st.report.overlay_states {
         resolve("report.overlay_states", p)?;
@@ -430,6 +447,21 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
             }
             if study.report.overlay_states.is_some() {
                 return Err(("report.overlay_states".into(), "report overlays are for cycling tasks; an inverse task has none yet".into()));
+            }
+        }
+        Task::Gait(task) => {
+            task.validate().map_err(keyed)?;
+            if !matches!(study.model.source, ModelSource::Osim(_)) {
+                return Err(("task.kind".into(), "task.kind = \"gait\" needs an OpenSim model with foot contact (model.kind = \"osim\")".into()));
+            }
+            if !study.sweep.cases.is_empty() {
+                return Err(("sweep".into(), "sweeps of gait tasks are not supported yet: run each case as its own study".into()));
+            }
+            if study.mesh.warm_start_nodes.is_some() {
+                return Err(("mesh.warm_start_nodes".into(), "mesh.warm_start_nodes is not supported for a gait task yet: leave it out".into()));
+            }
+            if study.report.overlay_states.is_some() {
+                return Err(("report.overlay_states".into(), "report overlays are for cycling tasks; a gait task has none yet".into()));
             }
         }
     }

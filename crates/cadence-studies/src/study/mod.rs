@@ -45,6 +45,8 @@ pub enum Task {
     Cycling(CyclingTask),
     /// `kind = "inverse"`: the motion given, the muscle controls found (MocoInverse).
     Inverse(crate::inverse::InverseTask),
+    /// `kind = "gait"`: walking with foot contact (Moco's example2DWalking problems).
+    Gait(crate::gait::GaitTask),
 }
 
 impl Default for Task {
@@ -58,6 +60,7 @@ impl Task {
         match self {
             Task::Cycling(_) => "cycling",
             Task::Inverse(_) => "inverse",
+            Task::Gait(_) => "gait",
         }
     }
 }

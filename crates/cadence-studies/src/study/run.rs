@@ -149,6 +149,11 @@ pub fn build_transcription(study: &LoadedStudy) -> Result<Transcription, String>
             let p = crate::inverse::build(loaded, task).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
             transcribe_guess(study, &p.problem, &p.guess)
         }
+        Task::Gait(task) => {
+            let loaded = source::load(&study.study.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
+            let p = crate::gait::build(loaded, task).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+            transcribe_guess(study, &p.problem, &p.guess)
+        }
     }
 }
 
@@ -159,6 +164,7 @@ pub fn build_problem(study: &LoadedStudy) -> Result<CyclingProblem, String> {
     match &s.task {
         Task::Cycling(task) => cycling::build(loaded, task),
         Task::Inverse(_) => Err("an inverse task has no cycling problem (cadence run solves it; sweeps of it are not supported yet)".into()),
+        Task::Gait(_) => Err("a gait task has no cycling problem (cadence run solves it; sweeps of it are not supported yet)".into()),
     }
     .map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))
 }
@@ -400,4 +406,54 @@ pub fn run_inverse(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<I
     let solved = solve_schedule(study, &problem.problem, &problem.guess, tr, &s.solver, None, observer)?;
     let outputs = problem.outputs(&solved.solution.trajectory, |p| solved.transcription.is_mesh_point(p));
     Ok(InverseRunResult { problem, solution: solved.solution, outputs, log: solved.log, stages: solved.stages, build_time_s })
+}
+
+/// What a gait study produced.
+pub struct GaitRunResult {
+    pub problem: crate::gait::GaitProblem,
+    pub solution: OcpSolution,
+    pub outputs: crate::gait::outputs::GaitOutputs,
+    pub log: Vec<Iteration>,
+    pub stages: Vec<StageSummary>,
+    pub build_time_s: f64,
+}
+
+/// One line describing a gait task.
+pub fn describe_gait(p: &crate::gait::GaitProblem) -> String {
+    let t = &p.task;
+    let mut s = format!("gait, {} stride, {} muscles, {} actuators, {} feet", match t.stride {
+        crate::gait::Stride::Half => "half (right-left symmetric)",
+        crate::gait::Stride::Full => "full (periodic)",
+    }, p.model.muscles.len(), p.actuators.len(), p.feet.len());
+    match (t.final_time, t.final_time_range) {
+        (Some(t1), _) => s.push_str(&format!(", {:.4} to {:.4} s", t.initial_time, t1)),
+        (_, Some([lo, hi])) => s.push_str(&format!(", final time free in [{lo}, {hi}] s")),
+        _ => {}
+    }
+    if let Some(v) = t.average_speed_m_s {
+        s.push_str(&format!(", average speed {v} m/s"));
+    }
+    if t.state_tracking.is_some() {
+        s.push_str(", state tracking");
+    }
+    if t.contact_tracking.is_some() {
+        s.push_str(", contact tracking");
+    }
+    s.push_str(&format!(", effort {} x |u|^{}{}", t.effort.weight, t.effort.exponent, if t.effort.divide_by_displacement { " per distance" } else { "" }));
+    s
+}
+
+/// Build and solve a gait study (`task.kind = "gait"`).
+pub fn run_gait(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<GaitRunResult, String> {
+    let s = &study.study;
+    let Task::Gait(task) = &s.task else { return Err(format!("{}: not a gait study", study.path.display())) };
+    let t0 = Instant::now();
+    let loaded = source::load(&s.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
+    let problem = crate::gait::build(loaded, task).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+    let tr = transcribe_guess(study, &problem.problem, &problem.guess)?;
+    let build_time_s = t0.elapsed().as_secs_f64();
+    announce(study, &problem.model, describe_gait(&problem), &tr, None, build_time_s, &s.solver, problem.warnings.clone(), observer);
+    let solved = solve_schedule(study, &problem.problem, &problem.guess, tr, &s.solver, None, observer)?;
+    let outputs = problem.outputs(&solved.solution.trajectory, |p| solved.transcription.is_mesh_point(p));
+    Ok(GaitRunResult { problem, solution: solved.solution, outputs, log: solved.log, stages: solved.stages, build_time_s })
 }

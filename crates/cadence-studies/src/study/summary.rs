@@ -3,7 +3,7 @@
 //! `report.html`).
 
 use super::file::LoadedStudy;
-use super::run::{status_name, InverseRunResult, RunResult, StageSummary};
+use super::run::{status_name, GaitRunResult, InverseRunResult, RunResult, StageSummary};
 use crate::cycling::outputs::TrackingFit;
 use cadence_nlp::{Iteration, Timing};
 use cadence_ocp::ProblemSize;
@@ -398,17 +398,8 @@ pub fn write_run(
 /// finished run): the trajectory (times shifted by `time_offset`) as states.sto and
 /// controls.sto, `outputs` as outputs.csv, the iterations, the extra files.
 fn write_files(files: &[(String, PathBuf)], traj: &cadence_ocp::Trajectory, time_offset: f64, outputs: &str, log: &[Iteration], extra: &[String], json: &str) -> Result<(), String> {
-    let time: Vec<f64> = traj.time.iter().map(|t| t + time_offset).collect();
-    for (k, (name, names, rows)) in [("states", &traj.state_names, &traj.states), ("controls", &traj.control_names, &traj.controls)].into_iter().enumerate() {
-        let table = storage_table(name, &time, names, rows);
-        write_whole(&files[k].1, |tmp| cadence_osim::write_storage(&table, tmp).map_err(|e| e.to_string()))?;
-    }
-    write(&files[2].1, outputs)?;
-    write(&files[3].1, &iterations_csv(log))?;
-    for (k, text) in extra.iter().enumerate().take(files.len() - 5) {
-        write(&files[4 + k].1, text)?;
-    }
-    write(&files[files.len() - 1].1, &(json.to_string() + "\n"))
+    let extra: Vec<Option<String>> = extra.iter().cloned().map(Some).collect();
+    write_files_skipping(files, traj, time_offset, outputs, log, &extra, json)
 }
 
 /// Create `dir`, remove its old summary.json (so that a run killed while writing never leaves
@@ -423,31 +414,23 @@ fn run_files(dir: &Path, extra_names: &[&str]) -> Result<Vec<(String, PathBuf)>,
     Ok(names.iter().map(|f| (f.to_string(), dir.join(f))).collect())
 }
 
-/// `summary.json` of an inverse study: the fields every run has (as in [`Summary`]), then what an
-/// inverse solution means (the actuators' loads, the equilibrium's largest error).
+/// The fields every single-run `summary.json` shares (the inverse and gait tasks' summaries
+/// flatten it in; the cycling summary has its own with the sweep's hashes).
 #[derive(Clone, Debug, Serialize)]
-pub struct InverseSummary {
+pub struct RunFields {
     pub cadence_version: &'static str,
     pub study: String,
     pub inputs_hash: String,
     pub status: String,
     pub status_message: String,
     pub success: bool,
+    /// Iterations and solve time of the full-mesh stages (every stage is in `stages`).
     pub iterations: usize,
     pub solve_time_s: f64,
     pub stages: Vec<StageSummary>,
     pub objective: f64,
     pub terms: BTreeMap<String, f64>,
     pub term_groups: BTreeMap<String, f64>,
-    /// Data time of the first and last mesh point (s).
-    pub initial_time: f64,
-    pub final_time: f64,
-    /// Per actuator (the model's coordinate actuators, then the reserves): peak and RMS load.
-    pub actuators: Vec<crate::inverse::outputs::ActuatorLoad>,
-    /// Largest `|applied - required|` generalised force over the mesh points (N m or N).
-    pub max_equilibrium_error: f64,
-    /// Per joint of `task.joint_reactions`: peak and mean reaction force on the child.
-    pub joint_reactions: Vec<crate::inverse::outputs::ReactionSummary>,
     pub max_violation: f64,
     pub worst_constraint: String,
     pub build_time_s: f64,
@@ -465,6 +448,59 @@ pub struct InverseSummary {
     pub files: BTreeMap<String, String>,
 }
 
+/// [`RunFields`] of a solve: its solution, stages, build time, the problem's warnings, the files.
+fn run_fields(study: &LoadedStudy, sol: &cadence_ocp::OcpSolution, stages: &[StageSummary], build_time_s: f64, warnings: &[String], files: &[(String, PathBuf)]) -> RunFields {
+    let s = &study.study;
+    let last = s.polish.as_ref().unwrap_or(&s.solver);
+    let full: Vec<&StageSummary> = stages.iter().filter(|st| st.mesh == "full mesh").collect();
+    RunFields {
+        cadence_version: env!("CARGO_PKG_VERSION"),
+        study: study_path(study),
+        inputs_hash: inputs_hash(study),
+        status: status_name(&sol.status),
+        status_message: sol.status.describe(),
+        success: sol.status.is_success(),
+        iterations: full.iter().map(|st| st.iterations).sum(),
+        solve_time_s: full.iter().map(|st| st.solve_time_s).sum(),
+        stages: stages.to_vec(),
+        objective: sol.objective,
+        terms: sol.terms.iter().cloned().collect(),
+        term_groups: group_terms(&sol.terms).into_iter().map(|(n, v, _)| (n, v)).collect(),
+        max_violation: sol.max_violation,
+        worst_constraint: sol.worst_constraint.clone(),
+        build_time_s,
+        timing: (&sol.timing).into(),
+        problem_size: sol.size,
+        model: s.model.describe(),
+        task: s.task.kind_name().to_string(),
+        scheme: s.mesh.scheme.name().to_string(),
+        nodes: s.mesh.nodes,
+        solver_backend: format!("{:?}", sol.nlp.backend).to_lowercase(),
+        hessian: format!("{:?}", last.hessian).to_lowercase(),
+        cores: cores(),
+        warnings: warnings.iter().chain(&sol.nlp.warnings).cloned().collect(),
+        last_evaluation_error: sol.nlp.last_eval_error.clone(),
+        files: files.iter().map(|(k, p)| (k.clone(), p.display().to_string())).collect(),
+    }
+}
+
+/// `summary.json` of an inverse study: the fields every run has ([`RunFields`]), then what an
+/// inverse solution means (the actuators' loads, the equilibrium's largest error).
+#[derive(Clone, Debug, Serialize)]
+pub struct InverseSummary {
+    #[serde(flatten)]
+    pub run: RunFields,
+    /// Data time of the first and last mesh point (s).
+    pub initial_time: f64,
+    pub final_time: f64,
+    /// Per actuator (the model's coordinate actuators, then the reserves): peak and RMS load.
+    pub actuators: Vec<crate::inverse::outputs::ActuatorLoad>,
+    /// Largest `|applied - required|` generalised force over the mesh points (N m or N).
+    pub max_equilibrium_error: f64,
+    /// Per joint of `task.joint_reactions`: peak and mean reaction force on the child.
+    pub joint_reactions: Vec<crate::inverse::outputs::ReactionSummary>,
+}
+
 /// Write an inverse run's files into `dir` (as [`write_run`]): states.sto (activations),
 /// controls.sto (excitations, actuator controls), outputs.csv (tendon forces, actuator loads),
 /// iterations.csv, the `extra` files, summary.json. Times are the data's.
@@ -477,48 +513,84 @@ pub fn write_inverse_run(
 ) -> Result<InverseSummary, String> {
     let files = run_files(dir, extra_names)?;
     let sol = &r.solution;
-    let s = &study.study;
-    let last = s.polish.as_ref().unwrap_or(&s.solver);
-    let full: Vec<&StageSummary> = r.stages.iter().filter(|st| st.mesh == "full mesh").collect();
     let summary = InverseSummary {
-        cadence_version: env!("CARGO_PKG_VERSION"),
-        study: study_path(study),
-        inputs_hash: inputs_hash(study),
-        status: status_name(&sol.status),
-        status_message: sol.status.describe(),
-        success: sol.status.is_success(),
-        iterations: full.iter().map(|st| st.iterations).sum(),
-        solve_time_s: full.iter().map(|st| st.solve_time_s).sum(),
-        stages: r.stages.clone(),
-        objective: sol.objective,
-        terms: sol.terms.iter().cloned().collect(),
-        term_groups: group_terms(&sol.terms).into_iter().map(|(n, v, _)| (n, v)).collect(),
+        run: run_fields(study, sol, &r.stages, r.build_time_s, &r.problem.warnings, &files),
         initial_time: r.problem.initial_time,
         final_time: r.problem.final_time(),
         actuators: r.outputs.actuators.clone(),
         max_equilibrium_error: r.outputs.max_equilibrium_error,
         joint_reactions: r.outputs.reactions.clone(),
-        max_violation: sol.max_violation,
-        worst_constraint: sol.worst_constraint.clone(),
-        build_time_s: r.build_time_s,
-        timing: (&sol.timing).into(),
-        problem_size: sol.size,
-        model: s.model.describe(),
-        task: s.task.kind_name().to_string(),
-        scheme: s.mesh.scheme.name().to_string(),
-        nodes: s.mesh.nodes,
-        solver_backend: format!("{:?}", sol.nlp.backend).to_lowercase(),
-        hessian: format!("{:?}", last.hessian).to_lowercase(),
-        cores: cores(),
-        warnings: r.problem.warnings.iter().chain(&sol.nlp.warnings).cloned().collect(),
-        last_evaluation_error: sol.nlp.last_eval_error.clone(),
-        files: files.iter().map(|(k, p)| (k.clone(), p.display().to_string())).collect(),
     };
     let extra = extra(&summary);
     let json = serde_json::to_string_pretty(&summary).map_err(|e| format!("cannot encode summary.json: {e}"))?;
     let outputs = csv(&r.outputs.labels, &r.outputs.rows);
     write_files(&files, &sol.trajectory, r.problem.initial_time, &outputs, &r.log, &extra, &json)?;
     Ok(summary)
+}
+
+/// `summary.json` of a gait study: the fields every run has ([`RunFields`]), then the gait's
+/// numbers (speed, stride, symmetry, each foot's ground reaction force, steps).
+#[derive(Clone, Debug, Serialize)]
+pub struct GaitSummary {
+    #[serde(flatten)]
+    pub run: RunFields,
+    pub initial_time: f64,
+    pub final_time: f64,
+    pub gait: crate::gait::outputs::GaitNumbers,
+}
+
+/// Write a gait run's files into `dir` (as [`write_run`]): states.sto, controls.sto,
+/// outputs.csv (ground reaction forces, centre of mass, joint moments), iterations.csv,
+/// states_full_stride.sto (a half stride mirrored), the `extra` files, summary.json. Times are
+/// from `task.initial_time`.
+pub fn write_gait_run(
+    dir: &Path,
+    study: &LoadedStudy,
+    r: &GaitRunResult,
+    extra_names: &[&str],
+    extra: impl FnOnce(&GaitSummary) -> Vec<String>,
+) -> Result<GaitSummary, String> {
+    let mut names = vec!["states_full_stride.sto"];
+    names.extend(extra_names);
+    let files = run_files(dir, &names)?;
+    let sol = &r.solution;
+    let t0 = r.problem.task.initial_time;
+    let summary = GaitSummary {
+        run: run_fields(study, sol, &r.stages, r.build_time_s, &r.problem.warnings, &files),
+        initial_time: t0,
+        final_time: t0 + r.outputs.numbers.duration_s,
+        gait: r.outputs.numbers.clone(),
+    };
+    let extra = extra(&summary);
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| format!("cannot encode summary.json: {e}"))?;
+    let outputs = csv(&r.outputs.labels, &r.outputs.rows);
+    let fs = &r.outputs.full_stride;
+    let time: Vec<f64> = fs.time.iter().map(|t| t + t0).collect();
+    let table = storage_table("states_full_stride", &time, &fs.state_names, &fs.states);
+    write_whole(&files[4].1, |tmp| cadence_osim::write_storage(&table, tmp).map_err(|e| e.to_string()))?;
+    // The extra files start at the fifth: the full stride is written above.
+    let mut texts = vec![None];
+    texts.extend(extra.into_iter().map(Some));
+    write_files_skipping(&files, &sol.trajectory, t0, &outputs, &r.log, &texts, &json)?;
+    Ok(summary)
+}
+
+/// [`write_files`] where an extra file given as `None` is left as it is (already written).
+#[allow(clippy::too_many_arguments)]
+fn write_files_skipping(files: &[(String, PathBuf)], traj: &cadence_ocp::Trajectory, time_offset: f64, outputs: &str, log: &[Iteration], extra: &[Option<String>], json: &str) -> Result<(), String> {
+    let time: Vec<f64> = traj.time.iter().map(|t| t + time_offset).collect();
+    for (k, (name, names, rows)) in [("states", &traj.state_names, &traj.states), ("controls", &traj.control_names, &traj.controls)].into_iter().enumerate() {
+        let table = storage_table(name, &time, names, rows);
+        write_whole(&files[k].1, |tmp| cadence_osim::write_storage(&table, tmp).map_err(|e| e.to_string()))?;
+    }
+    write(&files[2].1, outputs)?;
+    write(&files[3].1, &iterations_csv(log))?;
+    for (k, text) in extra.iter().enumerate().take(files.len() - 5) {
+        if let Some(text) = text {
+            write(&files[4 + k].1, text)?;
+        }
+    }
+    write(&files[files.len() - 1].1, &(json.to_string() + "\n"))
 }
 
 /// The summary.json of a sweep case that could not be set up (nothing was solved): its status
