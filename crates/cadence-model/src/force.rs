@@ -319,12 +319,25 @@ pub struct ContactFriction {
     pub dynamic_friction: f64,
     pub viscous_friction: f64,
     pub transition_velocity: f64,
+    /// `None`: OpenSim's law, whose `min(v/v_t, 1)` has a kink at the transition velocity.
+    /// `Some(e)`: the kink rounded, `min` replaced by `(x + 1 - sqrt((x - 1)^2 + e^2)) / 2`
+    /// (at most `e / 2` below it, at `x = 1`), so that exact Newton steps see a smooth force.
+    pub kink_smoothing: Option<f64>,
 }
 
 impl ContactFriction {
     pub fn coefficient<T: Real>(&self, slip_speed: T) -> T {
         let vrel = slip_speed / self.transition_velocity;
-        let sat = if vrel.re() < 1.0 { vrel } else { T::one() };
+        let sat = match self.kink_smoothing {
+            None => {
+                if vrel.re() < 1.0 {
+                    vrel
+                } else {
+                    T::one()
+                }
+            }
+            Some(e) => ((vrel + 1.0) - ((vrel - 1.0) * (vrel - 1.0) + e * e).sqrt()) * 0.5,
+        };
         let mu = self.dynamic_friction;
         sat * ((vrel * vrel + 1.0).recip() * ((self.static_friction - mu) * 2.0) + mu) + slip_speed * self.viscous_friction
     }

@@ -475,6 +475,13 @@ impl Nlp for SparseNlp {
 /// of the constraints and of the Lagrangian gradient, at `x` with multipliers `lambda`.
 /// For tests: it is how every block type's derivatives are checked.
 pub fn derivative_errors(nlp: &SparseNlp, x: &[f64], obj_factor: f64, lambda: &[f64]) -> (f64, f64) {
+    derivative_errors_with(nlp, x, obj_factor, lambda, 0.0)
+}
+
+/// [`derivative_errors`] with Richardson-extrapolated central differences of step `richardson`
+/// (relative; 0 for the plain difference of step 1e-6): for stiff blocks (contact), whose third
+/// derivatives make the plain difference's truncation error larger than the tolerance.
+pub fn derivative_errors_with(nlp: &SparseNlp, x: &[f64], obj_factor: f64, lambda: &[f64], richardson: f64) -> (f64, f64) {
     let n = nlp.n_vars();
     let m = nlp.n_cons();
     let jsp = nlp.jacobian_sparsity();
@@ -507,8 +514,7 @@ pub fn derivative_errors(nlp: &SparseNlp, x: &[f64], obj_factor: f64, lambda: &[
     };
     let (mut ej, mut eh) = (0.0f64, 0.0f64);
     let rel = |a: f64, b: f64| (a - b).abs() / (1.0 + a.abs().max(b.abs()));
-    for c in 0..n {
-        let h = 1e-6 * (1.0 + x[c].abs());
+    let step = |c: usize, h: f64| -> (Vec<f64>, Vec<f64>) {
         let mut xp = x.to_vec();
         let mut xm = x.to_vec();
         xp[c] += h;
@@ -516,12 +522,23 @@ pub fn derivative_errors(nlp: &SparseNlp, x: &[f64], obj_factor: f64, lambda: &[
         let (mut gp, mut gm) = (vec![0.0; m], vec![0.0; m]);
         nlp.constraints(&xp, &mut gp).unwrap();
         nlp.constraints(&xm, &mut gm).unwrap();
-        for r in 0..m {
-            ej = ej.max(rel((gp[r] - gm[r]) / (2.0 * h), jdense[r * n + c]));
-        }
         let (lp, lm) = (lag_grad(&xp), lag_grad(&xm));
+        ((0..m).map(|r| (gp[r] - gm[r]) / (2.0 * h)).collect(), (0..n).map(|r| (lp[r] - lm[r]) / (2.0 * h)).collect())
+    };
+    for c in 0..n {
+        let h = richardson.max(1e-6) * (1.0 + x[c].abs());
+        let (mut dj, mut dh) = step(c, h);
+        if richardson > 0.0 {
+            // Richardson: (4 D(h/2) - D(h)) / 3 cancels the h^2 term of the central difference.
+            let (dj2, dh2) = step(c, h / 2.0);
+            dj.iter_mut().zip(&dj2).for_each(|(a, b)| *a = (4.0 * b - *a) / 3.0);
+            dh.iter_mut().zip(&dh2).for_each(|(a, b)| *a = (4.0 * b - *a) / 3.0);
+        }
+        for r in 0..m {
+            ej = ej.max(rel(dj[r], jdense[r * n + c]));
+        }
         for r in 0..n {
-            eh = eh.max(rel((lp[r] - lm[r]) / (2.0 * h), hdense[r * n + c]));
+            eh = eh.max(rel(dh[r], hdense[r * n + c]));
         }
     }
     (ej, eh)

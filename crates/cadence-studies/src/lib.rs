@@ -9,6 +9,7 @@ pub use cadence_formulation as formulation;
 pub mod goals;
 pub mod gait;
 pub mod inverse;
+pub mod knee_cuff;
 pub mod rider_pose;
 pub mod source;
 pub mod study;

@@ -81,6 +81,12 @@ pub struct ModelEdits {
     /// A FunctionBasedPathSet file: the named muscles' paths replaced by its polynomial
     /// lengths (Moco's `ModOpReplacePathsWithFunctionBasedPaths`).
     pub function_based_paths: Option<std::path::PathBuf>,
+    /// `[[model.knee_cuff]]`: contact forces that limit a joint's flexion ([`crate::knee_cuff`]).
+    pub knee_cuff: Vec<crate::knee_cuff::KneeCuff>,
+    /// Round the kink of every contact's friction law at its transition velocity (the width
+    /// `e` of [`cadence_model::force::ContactFriction::kink_smoothing`]): OpenSim's law has a
+    /// corner there that exact-Hessian solvers step across without converging.
+    pub contact_friction_smoothing: Option<f64>,
 }
 
 /// `[model.move_joint]`: a translation added to a joint's location in its parent body's frame
@@ -220,6 +226,27 @@ pub fn apply_edits(model: &mut Model, edits: &ModelEdits) -> Result<(), String> 
         for (k, v) in d.iter().enumerate() {
             j.parent_offset.pos.0[k] += v;
         }
+    }
+    if let Some(e) = edits.contact_friction_smoothing {
+        if !(e.is_finite() && e > 0.0 && e <= 1.0) {
+            return Err(format!("model.contact_friction_smoothing = {e} is out of range: expected a number in (0, 1]"));
+        }
+        let mut n = 0;
+        for f in &mut model.forces {
+            if let ForceElement::SmoothSphereHalfSpaceForce(c) = f {
+                c.friction.kink_smoothing = Some(e);
+                n += 1;
+            } else if let ForceElement::HuntCrossleyForce(c) = f {
+                c.friction.kink_smoothing = Some(e);
+                n += 1;
+            }
+        }
+        if n == 0 {
+            return Err("model.contact_friction_smoothing: the model has no contact force (SmoothSphereHalfSpaceForce or HuntCrossleyForce) to smooth".into());
+        }
+    }
+    for cuff in &edits.knee_cuff {
+        crate::knee_cuff::add_knee_cuff(model, cuff)?;
     }
     for name in &edits.springs_to_constraints {
         let k = model

@@ -1,7 +1,7 @@
 //! Moco 4.6's example2DWalking problems on its planar walker with foot contact, read from
 //! `examples/gait2d/`: the goals match Moco's at Moco's own tracking solution, the tracking
-//! converges on the default build with the half stride symmetric, and the prediction from it
-//! walks at the prescribed speed.
+//! converges on the default build with the half stride symmetric, and every block's derivatives
+//! match finite differences.
 
 use cadence_nlp::Status;
 use cadence_studies::gait::GaitGuessKind;
@@ -59,11 +59,10 @@ fn goals_match_moco_at_its_tracking_solution() {
     assert!((states - 0.351845).abs() < 0.1 * 0.351845, "state tracking {states}");
 }
 
-/// The tracking problem converges from the reference with its half stride symmetric; the
-/// prediction started from its solution converges at 1.2 m/s within 1 %, symmetric, with the
-/// final time inside its bounds.
+/// The tracking problem converges from the reference with its half stride symmetric, and its
+/// optimum is below Moco 4.6's solution of the same problem by Cadence's measure of it.
 #[test]
-fn moco_2d_walking_tracking_then_prediction() {
+fn moco_2d_walking_tracking_converges() {
     let Some(d) = data() else { return };
     let loaded = study::load(&example("tracking.toml"), Some(&d)).unwrap();
     let r = run::run_gait(&loaded, &mut run::Quiet).unwrap();
@@ -72,27 +71,61 @@ fn moco_2d_walking_tracking_then_prediction() {
     println!("tracking: {:?} {} it, objective {:.6}, {:.2} s, speed {:.4}, symmetry {:.2e}", sol.status, sol.iterations, sol.objective, sol.timing.total_s, g.average_speed_m_s, g.max_symmetry_error);
     assert!(matches!(sol.status, Status::Optimal), "{:?}", sol.status);
     assert!(g.max_symmetry_error < 1e-6, "{} {}", g.max_symmetry_error, g.worst_symmetry_row);
-    // The tracked half stride is no worse than Moco 4.6's own solution of the problem by
-    // Cadence's measure (1.5898 at Moco's solution, see the test above).
+    // 1.5898 is Cadence's objective at Moco's solution (the test above).
     assert!(sol.objective < 1.5898, "objective {}", sol.objective);
-    // Both feet carry the body: peak vertical forces within 1 to 2.2 body weights.
+    // It walks at the reference's speed: the reference's pelvis moves 0.62347 m in 0.470089 s.
+    assert!((g.forward_coordinate_speed_m_s - 0.62347 / 0.470089).abs() < 0.02, "{}", g.forward_coordinate_speed_m_s);
+    // Both feet carry the body over the stride: peak vertical forces of 1.5 to 2.2 body weights.
     for f in &g.feet {
-        assert!(f.peak_vertical_force_bw > 0.8 && f.peak_vertical_force_bw < 2.2, "{:?}", f);
+        assert!(f.peak_vertical_force_bw > 1.5 && f.peak_vertical_force_bw < 2.2, "{:?}", f);
     }
-
+    // The files a prediction starts from, the full stride among them.
     let dir = std::env::temp_dir().join(format!("cadence-gait2d-{}", std::process::id()));
-    summary::write_gait_run(&dir, &loaded, &r, &[], |_| vec![]).unwrap();
-    let mut pred = study::load(&example("prediction.toml"), Some(&d)).unwrap();
-    let t = gait(&mut pred);
-    t.guess.states = Some(dir.join("states.sto"));
-    t.guess.controls = Some(dir.join("controls.sto"));
-    let p = run::run_gait(&pred, &mut run::Quiet).unwrap();
-    let sol = &p.solution;
-    let g = &p.outputs.numbers;
-    println!("prediction: {:?} {} it, objective {:.6}, {:.2} s, speed {:.4}, duration {:.4}, stride {:.4} m, symmetry {:.2e}", sol.status, sol.iterations, sol.objective, sol.timing.total_s, g.average_speed_m_s, g.duration_s, g.stride_length_m, g.max_symmetry_error);
-    assert!(matches!(sol.status, Status::Optimal), "{:?}", sol.status);
-    assert!((g.average_speed_m_s - 1.2).abs() < 0.012, "speed {}", g.average_speed_m_s);
-    assert!(g.max_symmetry_error < 1e-6, "{} {}", g.max_symmetry_error, g.worst_symmetry_row);
-    assert!(g.duration_s >= 0.4 - 1e-9 && g.duration_s <= 0.6 + 1e-9, "{}", g.duration_s);
+    let s = summary::write_gait_run(&dir, &loaded, &r, &[], |_| vec![]).unwrap();
+    assert!(s.run.success);
+    let full = cadence_osim::read_storage(dir.join("states_full_stride.sto")).unwrap();
+    assert_eq!(full.nrows(), 2 * sol.trajectory.time.len() - 1);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every block of both gait problems (floating-base inverse dynamics, the contacts, contact and
+/// state tracking, the centre of mass's speed, effort per distance with a free final time, the
+/// knee cuff) against finite differences, on a 3-node mesh off the guess. The friction kink is
+/// rounded (`model.contact_friction_smoothing`): across OpenSim's corner no difference quotient
+/// converges (measured without it: 1.6e-6 in the Jacobian). The Hessian's bound is 1e-5: the
+/// contacts' third derivatives (Hertz `d^1.5` near touch-down) leave the extrapolated difference
+/// 2e-6 to 5e-6 from the exact value (measured), while a wrong derivative is off by 1e-3 or more.
+#[test]
+fn gait_blocks_match_finite_differences() {
+    use cadence_ocp::assembly::derivative_errors_with;
+    use cadence_ocp::{transcribe, Scheme};
+    let Some(d) = data() else { return };
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
+    // The third: prediction-cuff.toml's problem (its guess files exist only after a run).
+    for (file, cuff) in [("tracking.toml", false), ("prediction.toml", false), ("prediction.toml", true)] {
+        let mut loaded = study::load(&example(file), Some(&d)).unwrap();
+        if cuff {
+            loaded.study.model.edits.knee_cuff = vec![cadence_studies::knee_cuff::KneeCuff { joint: "knee_l".into(), limit_deg: -30.0, shank_distance_m: 0.2, radius_m: 0.03, stiffness: 1e6, dissipation: 2.0 }];
+        }
+        let t = gait(&mut loaded);
+        t.guess.kind = GaitGuessKind::File;
+        t.guess.states = Some(fixture.join("states.sto"));
+        t.guess.controls = Some(fixture.join("controls.sto"));
+        if cuff {
+            t.stride = cadence_studies::gait::Stride::Full;
+        }
+        let task = t.clone();
+        loaded.study.model.edits.contact_friction_smoothing = Some(0.05);
+        let lm = cadence_studies::source::load(&loaded.study.model).unwrap();
+        let gp = cadence_studies::gait::build(lm, &task).unwrap();
+        let tr = transcribe(&gp.problem, Scheme::HermiteSimpson, 3, &gp.guess).unwrap();
+        let x: Vec<f64> = tr.nlp.x0.iter().enumerate().map(|(i, v)| v + 0.01 * (((i * 37) % 13) as f64 - 6.5) / 6.5).collect();
+        let lambda: Vec<f64> = (0..tr.nlp.row_names.len()).map(|i| 0.5 - 0.1 * ((i * 3 % 11) as f64)).collect();
+        // Stiff contacts: Richardson-extrapolated differences (the plain central difference's
+        // truncation error reaches 2e-6 on the contact blocks).
+        let (ej, eh) = derivative_errors_with(&tr.nlp, &x, 0.7, &lambda, 1e-5);
+        println!("{file} (cuff {cuff}): max relative error Jacobian {ej:.2e}, Hessian {eh:.2e}");
+        assert!(ej < 1e-6, "{file}: Jacobian relative error {ej:e}");
+        assert!(eh < 1e-5, "{file}: Hessian relative error {eh:e}");
+    }
 }

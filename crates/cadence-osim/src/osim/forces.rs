@@ -939,6 +939,7 @@ fn friction(x: &Xml, force: N, coefficient: impl Fn(&str) -> Result<f64, Error>)
         dynamic_friction: coefficient("dynamic_friction")?,
         viscous_friction: coefficient("viscous_friction")?,
         transition_velocity: finite_positive(x, force, "transition_velocity", Some(0.01))?,
+        kink_smoothing: None,
     })
 }
 

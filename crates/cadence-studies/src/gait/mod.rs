@@ -144,6 +144,11 @@ pub struct GaitTask {
     pub stride: Stride,
     /// The coordinate along which the model walks: excluded from symmetry and periodicity.
     pub forward_coordinate: String,
+    /// Where the forward coordinate starts (m). A gait that nothing ties to a place along the
+    /// walkway can start anywhere: that free direction makes Newton's KKT matrix singular, so
+    /// unless a tracking goal places the motion the start is pinned, here or by default at 0
+    /// (clamped to the coordinate's bounds). The optimum is the same, moved to start there.
+    pub forward_coordinate_start: Option<f64>,
     /// Time of the first point (s): references are read from here.
     pub initial_time: f64,
     /// Fixed final time (s); give this or `final_time_range`.
@@ -166,6 +171,7 @@ impl Default for GaitTask {
         GaitTask {
             stride: Stride::Half,
             forward_coordinate: "pelvis_tx".into(),
+            forward_coordinate_start: None,
             initial_time: 0.0,
             final_time: None,
             final_time_range: None,
@@ -422,6 +428,23 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
         let row = format!("{label} {name}");
         problem.endpoints.push(EndpointConstraint { name: row.clone(), terms: vec![(Endpoint::Last, last, 1.0), (Endpoint::First, first, -1.0)], lower: 0.0, upper: 0.0 });
         symmetry_rows.push(row);
+    }
+
+    // Pin the start along the walkway unless the forward coordinate is tracked.
+    let tracked_forward = task.state_tracking.is_some();
+    let fq = &mut problem.states[vars.q[forward]];
+    match (task.forward_coordinate_start, tracked_forward) {
+        (Some(x0), _) => {
+            if !(x0 >= fq.lower && x0 <= fq.upper) {
+                return Err(format!("task.forward_coordinate_start = {x0} is outside '{}''s bounds [{}, {}]", fq.name, fq.lower, fq.upper));
+            }
+            fq.initial = Some([x0, x0]);
+        }
+        (None, false) => {
+            let x0 = 0.0f64.clamp(fq.lower, fq.upper);
+            fq.initial = Some([x0, x0]);
+        }
+        (None, true) => {}
     }
 
     // Average speed: the centre of mass's forward velocity averaged over the motion.

@@ -541,7 +541,8 @@ pub struct GaitSummary {
 
 /// Write a gait run's files into `dir` (as [`write_run`]): states.sto, controls.sto,
 /// outputs.csv (ground reaction forces, centre of mass, joint moments), iterations.csv,
-/// states_full_stride.sto (a half stride mirrored), the `extra` files, summary.json. Times are
+/// states_full_stride.sto and controls_full_stride.sto (a half stride mirrored), the `extra`
+/// files, summary.json. Times are
 /// from `task.initial_time`.
 pub fn write_gait_run(
     dir: &Path,
@@ -550,7 +551,7 @@ pub fn write_gait_run(
     extra_names: &[&str],
     extra: impl FnOnce(&GaitSummary) -> Vec<String>,
 ) -> Result<GaitSummary, String> {
-    let mut names = vec!["states_full_stride.sto"];
+    let mut names = vec!["states_full_stride.sto", "controls_full_stride.sto"];
     names.extend(extra_names);
     let files = run_files(dir, &names)?;
     let sol = &r.solution;
@@ -566,10 +567,12 @@ pub fn write_gait_run(
     let outputs = csv(&r.outputs.labels, &r.outputs.rows);
     let fs = &r.outputs.full_stride;
     let time: Vec<f64> = fs.time.iter().map(|t| t + t0).collect();
-    let table = storage_table("states_full_stride", &time, &fs.state_names, &fs.states);
-    write_whole(&files[4].1, |tmp| cadence_osim::write_storage(&table, tmp).map_err(|e| e.to_string()))?;
-    // The extra files start at the fifth: the full stride is written above.
-    let mut texts = vec![None];
+    for (k, (name, labels, rows)) in [("states_full_stride", &fs.state_names, &fs.states), ("controls_full_stride", &fs.control_names, &fs.controls)].into_iter().enumerate() {
+        let table = storage_table(name, &time, labels, rows);
+        write_whole(&files[4 + k].1, |tmp| cadence_osim::write_storage(&table, tmp).map_err(|e| e.to_string()))?;
+    }
+    // The extra files start at the fifth: the full stride's two are written above.
+    let mut texts = vec![None, None];
     texts.extend(extra.into_iter().map(Some));
     write_files_skipping(&files, &sol.trajectory, t0, &outputs, &r.log, &texts, &json)?;
     Ok(summary)
