@@ -101,9 +101,15 @@ fn gait_blocks_match_finite_differences() {
     use cadence_ocp::{transcribe, Scheme};
     let Some(d) = data() else { return };
     let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
-    // The third: prediction-cuff.toml's problem (its guess files exist only after a run).
+    // prediction.toml names the tracking run's files as its guess, which exist only after that
+    // run: read a copy that names the fixture. The third case is prediction-cuff.toml's problem.
+    let dir = std::env::temp_dir().join(format!("cadence-gait2d-derivatives-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(example("prediction.toml")).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
+    std::fs::write(dir.join("prediction.toml"), text).unwrap();
     for (file, cuff) in [("tracking.toml", false), ("prediction.toml", false), ("prediction.toml", true)] {
-        let mut loaded = study::load(&example(file), Some(&d)).unwrap();
+        let path = if file == "tracking.toml" { example(file) } else { dir.join(file) };
+        let mut loaded = study::load(&path, Some(&d)).unwrap();
         if cuff {
             loaded.study.model.edits.knee_cuff = vec![cadence_studies::knee_cuff::KneeCuff { joint: "knee_l".into(), limit_deg: -30.0, shank_distance_m: 0.2, radius_m: 0.03, stiffness: 1e6, dissipation: 2.0 }];
         }
@@ -128,4 +134,5 @@ fn gait_blocks_match_finite_differences() {
         assert!(ej < 1e-6, "{file}: Jacobian relative error {ej:e}");
         assert!(eh < 1e-5, "{file}: Hessian relative error {eh:e}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
