@@ -36,12 +36,19 @@ pub fn html(title: &str, s: &GaitSummary, r: &GaitRunResult) -> String {
     let time: Vec<f64> = full.time.iter().map(|t| t + s.initial_time).collect();
     body.push_str("<h2>Ground reaction forces (full stride)</h2><div class=\"plots\">");
     for (axis, k) in [("fore-aft (x)", 0), ("vertical (y)", 1)] {
-        let series: Vec<Series> = p
+        let mut series: Vec<Series> = p
             .feet
             .iter()
             .enumerate()
             .map(|(i, f)| Series { name: f.name.clone(), x: time.clone(), y: r.outputs.full_stride_grf.iter().map(|v| v[3 * i + k]).collect(), color: COLORS[i % COLORS.len()], dashed: false })
             .collect();
+        if let Some(o) = &r.overlay {
+            for (i, g) in o.grf.iter().enumerate() {
+                if let Some(g) = g {
+                    series.push(Series { name: format!("{} {}", o.label, p.feet[i].name), x: o.grf_time.clone(), y: g[k].clone(), color: COLORS[i % COLORS.len()], dashed: true });
+                }
+            }
+        }
         body.push_str(&line_plot(&format!("GRF {axis}"), "time (s)", "N", &series, None, 420.0, 260.0));
     }
     body.push_str("</div><h2>Joint angles (full stride)</h2><div class=\"plots\">");
@@ -53,7 +60,11 @@ pub fn html(title: &str, s: &GaitSummary, r: &GaitRunResult) -> String {
         let rotational = p.rotational(c);
         let scale = if rotational { 180.0 / std::f64::consts::PI } else { 1.0 };
         let i = p.vars.q[c];
-        let series = [Series { name: coord.name.clone(), x: time.clone(), y: full.states.iter().map(|x| x[i] * scale).collect(), color: COLORS[0], dashed: false }];
+        let mut series = vec![Series { name: "cadence".into(), x: time.clone(), y: full.states.iter().map(|x| x[i] * scale).collect(), color: COLORS[0], dashed: false }];
+        if let Some(Some(col)) = r.overlay.as_ref().map(|o| &o.coordinates[c]) {
+            let o = r.overlay.as_ref().unwrap();
+            series.push(Series { name: o.label.clone(), x: o.states_time.clone(), y: col.iter().map(|v| v * scale).collect(), color: COLORS[1], dashed: true });
+        }
         body.push_str(&line_plot(&coord.name, "time (s)", if rotational { "deg" } else { "m" }, &series, None, 340.0, 220.0));
     }
     body.push_str("</div><h2>Muscle activations</h2><div class=\"plots\">");

@@ -51,7 +51,17 @@ fn goals_match_moco_at_its_tracking_solution() {
     // Keep the start where it is (activations at their 0.01 bound stay there).
     loaded.study.solver.bound_push = 1e-12;
     loaded.study.solver.bound_frac = 1e-12;
+    // The report's overlays: Moco's solution (by Cadence's names) and the measured forces.
+    loaded.study.report.overlay_states = Some(fixture.join("states.sto"));
+    loaded.study.report.overlay_grf = Some(d.join("referenceGRF.sto"));
     let r = run::run_gait(&loaded, &mut run::Quiet).unwrap();
+    let o = r.overlay.as_ref().expect("an overlay");
+    assert!(o.coordinates.iter().all(|c| c.as_ref().is_some_and(|v| v.len() == o.states_time.len())));
+    assert_eq!(o.grf.len(), 2);
+    assert!(o.grf.iter().all(|g| g.as_ref().is_some_and(|g| g[1].len() == o.grf_time.len())));
+    // The reference's peak vertical force on the right foot (referenceGRF.sto).
+    let peak = o.grf[0].as_ref().unwrap()[1].iter().cloned().fold(0.0, f64::max);
+    assert!((peak - 1137.739521).abs() < 1e-6, "{peak}");
     let (effort, contact, states) = (term_sum(&r, "effort"), term_sum(&r, "contact tracking"), term_sum(&r, "state tracking"));
     println!("effort {effort:.7} contact {contact:.7} state tracking {states:.7}");
     assert!((effort - 0.812373).abs() < 2e-6, "effort {effort}");

@@ -255,3 +255,43 @@ impl GaitProblem {
         })
     }
 }
+
+/// Another solution to draw beside this one in report.html (`[report] overlay_states`,
+/// `overlay_grf`): per model coordinate its values over time, per foot its fore-aft and
+/// vertical ground reaction force.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaitOverlay {
+    pub label: String,
+    pub states_time: Vec<f64>,
+    /// Per model coordinate (`None` where the file has none).
+    pub coordinates: Vec<Option<Vec<f64>>>,
+    pub grf_time: Vec<f64>,
+    /// Per foot of [`GaitProblem::feet`]: `[x, y]` (`None` where the file has none).
+    pub grf: Vec<Option<[Vec<f64>; 2]>>,
+}
+
+impl GaitProblem {
+    /// Read an overlay: coordinates by name or `/jointset/<joint>/<name>/value` (degrees
+    /// converted), forces from `ground_force_<foot>_vx` / `_vy` columns.
+    pub fn read_overlay(&self, label: &str, states: Option<&std::path::Path>, grf: Option<&std::path::Path>) -> Result<GaitOverlay, String> {
+        let mut o = GaitOverlay { label: label.to_string(), states_time: vec![], coordinates: vec![], grf_time: vec![], grf: vec![] };
+        if let Some(p) = states {
+            let table = cadence_osim::read_storage(p).map_err(|e| format!("report.overlay_states: {e}"))?;
+            o.coordinates = crate::inverse::kinematics_columns(self.osim.as_ref(), &table, &self.model);
+            if o.coordinates.iter().all(|c| c.is_none()) {
+                return Err(format!("report.overlay_states: {} has no column for any coordinate of the model", p.display()));
+            }
+            o.states_time = table.time;
+        }
+        if let Some(p) = grf {
+            let table = cadence_osim::read_storage(p).map_err(|e| format!("report.overlay_grf: {e}"))?;
+            o.grf = self.feet.iter().map(|f| Some([table.column(&format!("ground_force_{}_vx", f.name))?.to_vec(), table.column(&format!("ground_force_{}_vy", f.name))?.to_vec()])).collect();
+            if o.grf.iter().all(|g| g.is_none()) {
+                let names: Vec<String> = self.feet.iter().map(|f| format!("ground_force_{}_vx", f.name)).collect();
+                return Err(format!("report.overlay_grf: {} has none of the columns {}", p.display(), names.join(", ")));
+            }
+            o.grf_time = table.time;
+        }
+        Ok(o)
+    }
+}

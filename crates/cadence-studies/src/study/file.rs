@@ -417,6 +417,9 @@ fn resolve_paths(l: &mut LoadedStudy) -> Result<(), (String, String)> {
     if let Some(p) = &mut st.report.overlay_states {
         resolve("report.overlay_states", p)?;
     }
+    if let Some(p) = &mut st.report.overlay_grf {
+        resolve("report.overlay_grf", p)?;
+    }
     if let Some(p) = &mut st.report.overlay_controls {
         resolve("report.overlay_controls", p)?;
     }
@@ -462,8 +465,8 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
             if study.mesh.warm_start_nodes.is_some() {
                 return Err(("mesh.warm_start_nodes".into(), "mesh.warm_start_nodes is not supported for a gait task yet: leave it out".into()));
             }
-            if study.report.overlay_states.is_some() {
-                return Err(("report.overlay_states".into(), "report overlays are for cycling tasks; a gait task has none yet".into()));
+            if study.report.overlay_controls.is_some() {
+                return Err(("report.overlay_controls".into(), "a gait report overlays joint angles (report.overlay_states) and ground reaction forces (report.overlay_grf), not controls".into()));
             }
         }
     }
@@ -476,12 +479,16 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
         return Err(("output.dir".into(), "output.dir is empty: expected a folder path, or leave the key out".into()));
     }
     let r = &study.report;
+    let gait = matches!(study.task, Task::Gait(_));
+    if r.overlay_grf.is_some() && !gait {
+        return Err(("report.overlay_grf".into(), "report.overlay_grf is for gait tasks (ground reaction forces); this task has none".into()));
+    }
     match (&r.overlay_states, &r.overlay_controls) {
-        (Some(_), None) => return Err(("report.overlay_controls".into(), "report.overlay_states needs report.overlay_controls as well".into())),
+        (Some(_), None) if !gait => return Err(("report.overlay_controls".into(), "report.overlay_states needs report.overlay_controls as well".into())),
         (None, Some(_)) => return Err(("report.overlay_states".into(), "report.overlay_controls needs report.overlay_states as well".into())),
         _ => {}
     }
-    if r.overlay_label.is_some() && r.overlay_states.is_none() {
+    if r.overlay_label.is_some() && r.overlay_states.is_none() && r.overlay_grf.is_none() {
         return Err(("report.overlay_label".into(), "report.overlay_label names an overlay: give report.overlay_states and report.overlay_controls".into()));
     }
     let mu = study.sweep.warm_start_mu_init;

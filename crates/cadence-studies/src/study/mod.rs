@@ -102,6 +102,9 @@ pub struct ReportSpec {
     pub overlay_label: Option<String>,
     pub overlay_states: Option<PathBuf>,
     pub overlay_controls: Option<PathBuf>,
+    /// Gait tasks: ground reaction forces to overlay (`ground_force_<foot>_vx`, `_vy` columns, as
+    /// OpenSim's `createExternalLoadsTableForGait` writes them).
+    pub overlay_grf: Option<PathBuf>,
 }
 
 /// `[sweep]`: cases run by `cadence sweep`, each the base study with some keys changed: the

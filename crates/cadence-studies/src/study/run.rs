@@ -416,6 +416,8 @@ pub struct GaitRunResult {
     pub log: Vec<Iteration>,
     pub stages: Vec<StageSummary>,
     pub build_time_s: f64,
+    /// The `[report]` overlay (Moco's solution, for example).
+    pub overlay: Option<crate::gait::outputs::GaitOverlay>,
 }
 
 /// One line describing a gait task.
@@ -450,10 +452,16 @@ pub fn run_gait(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<Gait
     let t0 = Instant::now();
     let loaded = source::load(&s.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
     let problem = crate::gait::build(loaded, task).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
+    // The report's overlay is read now, so that a broken file is found before the solve.
+    let r = &s.report;
+    let overlay = match (&r.overlay_states, &r.overlay_grf) {
+        (None, None) => None,
+        (states, grf) => Some(problem.read_overlay(r.overlay_label.as_deref().unwrap_or("overlay"), states.as_deref(), grf.as_deref()).map_err(|e| format!("{}: {e}", study.path.display()))?),
+    };
     let tr = transcribe_guess(study, &problem.problem, &problem.guess)?;
     let build_time_s = t0.elapsed().as_secs_f64();
     announce(study, &problem.model, describe_gait(&problem), &tr, None, build_time_s, &s.solver, problem.warnings.clone(), observer);
     let solved = solve_schedule(study, &problem.problem, &problem.guess, tr, &s.solver, None, observer)?;
     let outputs = problem.outputs(&solved.solution.trajectory, |p| solved.transcription.is_mesh_point(p));
-    Ok(GaitRunResult { problem, solution: solved.solution, outputs, log: solved.log, stages: solved.stages, build_time_s })
+    Ok(GaitRunResult { problem, solution: solved.solution, outputs, log: solved.log, stages: solved.stages, build_time_s, overlay })
 }
