@@ -70,9 +70,11 @@ fn goals_match_moco_at_its_tracking_solution() {
 }
 
 /// The tracking problem converges from the reference with its half stride symmetric, and its
-/// optimum is below Moco 4.6's solution of the same problem by Cadence's measure of it.
+/// optimum is below Moco 4.6's solution of the same problem by Cadence's measure of it; the
+/// prediction started from it (Moco's second problem) converges at 1.2 m/s within 1 %, with the
+/// half stride symmetric and the final time inside its bounds.
 #[test]
-fn moco_2d_walking_tracking_converges() {
+fn moco_2d_walking_tracking_then_prediction() {
     let Some(d) = data() else { return };
     let loaded = study::load(&example("tracking.toml"), Some(&d)).unwrap();
     let r = run::run_gait(&loaded, &mut run::Quiet).unwrap();
@@ -95,6 +97,26 @@ fn moco_2d_walking_tracking_converges() {
     assert!(s.run.success);
     let full = cadence_osim::read_storage(dir.join("states_full_stride.sto")).unwrap();
     assert_eq!(full.nrows(), 2 * sol.trajectory.time.len() - 1);
+
+    let mut pred = study::load(&example("prediction.toml"), Some(&d)).unwrap_or_else(|_| {
+        // prediction.toml names out/tracking/, which a clean clone has not: a copy naming `dir`.
+        let text = std::fs::read_to_string(example("prediction.toml")).unwrap().replace("out/tracking/", &format!("{}/", dir.display()));
+        std::fs::write(dir.join("prediction.toml"), text).unwrap();
+        study::load(&dir.join("prediction.toml"), Some(&d)).unwrap()
+    });
+    let t = gait(&mut pred);
+    t.guess.states = Some(dir.join("states.sto"));
+    t.guess.controls = Some(dir.join("controls.sto"));
+    let p = run::run_gait(&pred, &mut run::Quiet).unwrap();
+    let sol = &p.solution;
+    let g = &p.outputs.numbers;
+    println!("prediction: {:?} {} it, objective {:.7}, {:.2} s, speed {:.4}, duration {:.4}, stride {:.4} m, symmetry {:.2e}", sol.status, sol.iterations, sol.objective, sol.timing.total_s, g.average_speed_m_s, g.duration_s, g.stride_length_m, g.max_symmetry_error);
+    assert!(matches!(sol.status, Status::Optimal), "{:?}", sol.status);
+    assert!((g.average_speed_m_s - 1.2).abs() < 0.012, "speed {}", g.average_speed_m_s);
+    assert!(g.max_symmetry_error < 1e-6, "{} {}", g.max_symmetry_error, g.worst_symmetry_row);
+    assert!(g.duration_s >= 0.4 - 1e-9 && g.duration_s <= 0.6 + 1e-9, "{}", g.duration_s);
+    // The forward coordinate starts where it is pinned (nothing tracks it).
+    assert_eq!(sol.trajectory.states[0][p.problem.vars.q[p.problem.forward]], 0.0);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

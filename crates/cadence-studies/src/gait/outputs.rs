@@ -156,7 +156,7 @@ impl GaitProblem {
         };
         let fwd = self.vars.q[self.forward];
         let displacement = traj.states[n - 1][fwd] - traj.states[0][fwd];
-        let (mut worst, mut worst_row) = (0.0, String::new());
+        let (mut worst, mut worst_row) = (0.0, self.symmetry_rows.first().cloned().unwrap_or_default());
         for e in self.problem.endpoints.iter().filter(|e| self.symmetry_rows.contains(&e.name)) {
             let mut v = 0.0;
             for &(end, var, coef) in &e.terms {
