@@ -38,7 +38,6 @@ problem solved.
 """
 
 import argparse
-import ctypes
 import json
 import math
 import os
@@ -47,6 +46,9 @@ import sys
 import time
 
 import opensim as osim
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from moco_inverse_walking import CaptureFd1  # fd 1 (IPOPT's C++ output) to a file
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
@@ -68,26 +70,6 @@ BOUNDS = {
 }
 CONTACTS = {"r": ["contactHeel_r", "contactFront_r"],
             "l": ["contactHeel_l", "contactFront_l"]}
-
-
-class CaptureFd1:
-    """Send fd 1 to a file: IPOPT/CasADi print from C++ straight to fd 1."""
-
-    def __init__(self, path):
-        self.path = path
-
-    def __enter__(self):
-        sys.stdout.flush()
-        self.saved = os.dup(1)
-        self.f = open(self.path, "w")
-        os.dup2(self.f.fileno(), 1)
-
-    def __exit__(self, *exc):
-        ctypes.CDLL(None).fflush(None)
-        sys.stdout.flush()
-        os.dup2(self.saved, 1)
-        os.close(self.saved)
-        self.f.close()
 
 
 def symmetry_goal(model):

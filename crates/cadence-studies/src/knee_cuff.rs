@@ -15,6 +15,7 @@
 use cadence_model::force::{ContactFriction, ForceElement, SmoothSphereHalfSpaceForce, SphereOnHalfSpace};
 use cadence_model::model::Model;
 use cadence_model::spatial::{Mat3, Transform, Vec3};
+use crate::gait::blocks::unit;
 use serde::{Deserialize, Serialize};
 
 /// One `[[model.knee_cuff]]`.
@@ -47,15 +48,6 @@ fn default_stiffness() -> f64 {
 }
 fn default_dissipation() -> f64 {
     2.0
-}
-
-fn unit(v: [f64; 3]) -> [f64; 3] {
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    [v[0] / n, v[1] / n, v[2] / n]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 /// Add the cuff's contact force to `model` (named `<joint>_cuff`).
@@ -107,8 +99,8 @@ pub fn add_knee_cuff(model: &mut Model, cuff: &KneeCuff) -> Result<(), String> {
     // The half-space frame: x along n (into the solid), its origin `radius` past the sphere's
     // centre at the limit so the surface touches the sphere there.
     let helper = if n[2].abs() < 0.9 { [0.0, 0.0, 1.0] } else { [1.0, 0.0, 0.0] };
-    let ey = unit(cross(helper, n));
-    let ez = cross(n, ey);
+    let ey = unit(Vec3::<f64>::cst(helper).cross(&Vec3::cst(n)).values());
+    let ez = Vec3::<f64>::cst(n).cross(&Vec3::cst(ey)).values();
     let rot = Mat3([[n[0], ey[0], ez[0]], [n[1], ey[1], ez[1]], [n[2], ey[2], ez[2]]]);
     let origin = [0, 1, 2].map(|i| p[i] + cuff.radius_m * n[i]);
     let name = format!("{}_cuff", cuff.joint);

@@ -26,6 +26,19 @@ pub fn center_of_mass<T: Real>(mb: &Multibody, kin: &Kinematics<T>) -> (Vec3<T>,
     (p.scale(T::cst(1.0 / m)), v.scale(T::cst(1.0 / m)))
 }
 
+/// The model's weight (N): total mass times |gravity| (the mass alone without gravity, as
+/// Moco's contact tracking divides).
+pub fn body_weight(model: &Model) -> f64 {
+    let g = Vec3::<f64>::cst(model.multibody.gravity).norm();
+    model.multibody.bodies.iter().map(|b| b.mass).sum::<f64>() * if g > 1e-12 { g } else { 1.0 }
+}
+
+/// `v` scaled to unit length.
+pub fn unit(v: [f64; 3]) -> [f64; 3] {
+    let v = Vec3::<f64>::cst(v);
+    v.scale(1.0 / v.norm()).values()
+}
+
 /// The centre of mass's velocity along ground x. Inputs: q, qdot of every coordinate.
 pub struct ComVelocityBlock {
     pub model: Arc<Model>,

@@ -496,15 +496,8 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
     if let Some(ct) = &task.contact_tracking {
         let loads = cadence_osim::read_external_loads(&ct.external_loads).map_err(|e| format!("task.contact_tracking.external_loads: {e}"))?;
         let mb = &model.multibody;
-        let weight_n = model.multibody.bodies.iter().map(|b| b.mass).sum::<f64>() * {
-            let g = mb.gravity;
-            let n = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
-            if n > 1e-12 { n } else { 1.0 }
-        };
-        let unit = |v: [f64; 3]| {
-            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            [v[0] / n, v[1] / n, v[2] / n]
-        };
+        let weight_n = blocks::body_weight(&model);
+        let unit = blocks::unit;
         let projection = match (ct.projection, ct.projection_vector) {
             (ProjectionChoice::Vector, Some(v)) => Projection::Vector(unit(v)),
             (ProjectionChoice::Plane, Some(v)) => Projection::Plane(unit(v)),

@@ -3,7 +3,7 @@
 //! average speed, stride length and time, step asymmetries, the symmetry error; and the half
 //! stride mirrored into a full one.
 
-use super::blocks::{center_of_mass, foot_force};
+use super::blocks::{body_weight, center_of_mass, foot_force};
 use super::{mirror_name, GaitProblem, Stride};
 use cadence_ocp::Trajectory;
 use serde::Serialize;
@@ -63,22 +63,20 @@ pub struct GaitOutputs {
 }
 
 impl GaitProblem {
-    fn body_weight(&self) -> f64 {
-        let g = self.model.multibody.gravity;
-        self.model.multibody.bodies.iter().map(|b| b.mass).sum::<f64>() * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt()
-    }
-
     /// q, qd at one row of `traj`.
     fn q_qd(&self, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
         (self.vars.q.iter().map(|&i| x[i]).collect(), self.vars.qd.iter().map(|&i| x[i]).collect())
     }
 
-    /// Each foot's force at one row (feet in order, 3 values each).
-    fn grf(&self, x: &[f64]) -> Vec<f64> {
+    /// Each foot's force (feet in order, 3 values each) at a kinematics with velocities.
+    fn grf(&self, kin: &cadence_model::multibody::Kinematics<f64>) -> Vec<f64> {
+        self.feet.iter().flat_map(|f| foot_force(&self.model, kin, &f.contacts).values()).collect()
+    }
+
+    /// [`Self::grf`] at one row of a trajectory.
+    fn grf_at(&self, x: &[f64]) -> Vec<f64> {
         let (q, qd) = self.q_qd(x);
-        let mb = &self.model.multibody;
-        let kin = mb.kinematics(&q, &qd, &vec![0.0; q.len()]);
-        self.feet.iter().flat_map(|f| foot_force(&self.model, &kin, &f.contacts).values()).collect()
+        self.grf(&self.model.multibody.kinematics(&q, &qd, &vec![0.0; q.len()]))
     }
 
     /// The half stride mirrored: the second half is the first with right and left swapped and
@@ -125,7 +123,7 @@ impl GaitProblem {
             let qdd: Vec<f64> = self.vars.qdd.iter().map(|&i| u[i]).collect();
             let kin = mb.kinematics(&q, &qd, &qdd);
             let mut row = vec![traj.time[p] + t0];
-            row.extend(self.grf(x));
+            row.extend(self.grf(&kin));
             let (c, v) = center_of_mass(mb, &kin);
             row.extend([c.x(), v.x()]);
             // Joint moments: what inverse dynamics needs beyond the passive and contact forces.
@@ -141,7 +139,7 @@ impl GaitProblem {
             rows.push(row);
         }
         let full_stride = self.full_stride(traj);
-        let full_stride_grf: Vec<Vec<f64>> = full_stride.states.iter().map(|x| self.grf(x)).collect();
+        let full_stride_grf: Vec<Vec<f64>> = full_stride.states.iter().map(|x| self.grf_at(x)).collect();
         let numbers = self.numbers(traj, &full_stride, &full_stride_grf);
         GaitOutputs { labels, rows, numbers, full_stride, full_stride_grf }
     }
@@ -175,7 +173,7 @@ impl GaitProblem {
                 worst_row = e.name.clone();
             }
         }
-        let bw = self.body_weight();
+        let bw = body_weight(&self.model);
         let feet = self
             .feet
             .iter()
