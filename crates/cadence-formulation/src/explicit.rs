@@ -82,6 +82,9 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
         lay.e.push(prob.add_control(VarSpec::new(format!("{}_excitation", m.name), opts.excitation[0], opts.excitation[1])));
     }
     for a in &opts.actuators {
+        if a.activation.is_some() {
+            return Err(format!("actuator '{}' has first-order activation, which the explicit formulation does not take; use the implicit formulation", a.name));
+        }
         if a.coordinate >= nq {
             return Err(format!("actuator '{}' drives coordinate index {} which does not exist", a.name, a.coordinate));
         }

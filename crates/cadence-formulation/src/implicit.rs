@@ -2,7 +2,7 @@
 //! and holonomic constraints with the defect projection.
 
 use crate::actuator::TaskActuator;
-use crate::blocks::activation::ActivationBlock;
+use crate::blocks::activation::{ActivationBlock, ActuatorActivationBlock};
 use crate::blocks::constraint::{ConstraintBlock, ConstraintJacobianTransposeBlock};
 use crate::blocks::inverse_dynamics::InverseDynamicsBlock;
 use crate::blocks::muscle::{muscle_moment_term, path_mask, CompliantMuscleBlock, CompliantMuscleOutput};
@@ -20,7 +20,8 @@ pub struct ImplicitOptions {
     /// whose speed a correction would change without a force (a cycling task's crank).
     pub unprojected: Vec<usize>,
     /// Coordinate actuators (a motor on the crank, joint torques): a control each, adding
-    /// `optimal_force * control` to its coordinate's generalised force.
+    /// `optimal_force * control` to its coordinate's generalised force (or `optimal_force * a`,
+    /// with an activation state `a` that follows the control, for one with activation).
     pub actuators: Vec<TaskActuator>,
     /// Units of the multiplier variables, in newtons: the NLP variable is `lambda / scale`, so
     /// pedal forces of hundreds of newtons are numbers of order one for the solver.
@@ -112,6 +113,9 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             prob.add_state(VarSpec::new(format!("{}_fiber_length", m.name), bounds.fiber_length[0], bounds.fiber_length[1]))
         }));
     }
+    for a in &bounds.actuators {
+        lay.actuator_activations.push(a.activation.as_ref().map(|_| prob.add_state(VarSpec::new(format!("{}_activation", a.name), a.control_bounds[0], a.control_bounds[1]))));
+    }
     for c in &mb.coordinates {
         let a = if c.locked { 0.0 } else { bounds.acceleration };
         lay.qdd.push(prob.add_control(VarSpec::new(format!("{}_accel", c.name), -a, a)));
@@ -160,6 +164,15 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
         }
     }
 
+    for ((a, &u), act) in bounds.actuators.iter().zip(&lay.actuator_controls).zip(&lay.actuator_activations) {
+        if let (Some(dynamics), Some(x)) = (&a.activation, *act) {
+            prob.dynamics.push(Dynamics {
+                term: Term::new(format!("activation {}", a.name), Arc::new(ActuatorActivationBlock(dynamics.clone())), vec![VarRef::Control(u), VarRef::State(x)]),
+                states: vec![x],
+            });
+        }
+    }
+
     // Equations of motion, one row per coordinate.
     let mut parts = vec![];
     let pick = |coords: &[usize], v: &[usize]| coords.iter().map(|&c| v[c]).collect::<Vec<usize>>();
@@ -201,9 +214,10 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             coef: -bounds.multiplier_scale,
         });
     }
-    for (a, &u) in bounds.actuators.iter().zip(&lay.actuator_controls) {
+    for ((a, &u), act) in bounds.actuators.iter().zip(&lay.actuator_controls).zip(&lay.actuator_activations) {
+        let input = act.map_or(VarRef::Control(u), VarRef::State);
         parts.push(PathPart {
-            term: Term::new(format!("actuator {}", a.name), Arc::new(Scale(vec![a.optimal_force])), vec![VarRef::Control(u)]),
+            term: Term::new(format!("actuator {}", a.name), Arc::new(Scale(vec![a.optimal_force])), vec![input]),
             rows: vec![a.coordinate],
             coef: -1.0,
         });

@@ -21,6 +21,8 @@ pub struct VariableLayout {
     pub lambda_scale: f64,
     /// One control per actuator of [`ImplicitOptions::actuators`](crate::ImplicitOptions::actuators).
     pub actuator_controls: Vec<usize>,
+    /// Activation state per actuator (those with first-order activation; `None` for the others).
+    pub actuator_activations: Vec<Option<usize>>,
     /// Fibre-length state per muscle (explicit formulation, compliant muscles only).
     pub fiber_length: Vec<Option<usize>>,
     /// Auxiliary control per coordinate holding the muscles' generalised force (explicit

@@ -10,6 +10,7 @@ pub mod goals;
 pub mod gait;
 pub mod inverse;
 pub mod knee_cuff;
+pub mod model_additions;
 pub mod rider_pose;
 pub mod source;
 pub mod study;

@@ -87,6 +87,13 @@ pub struct ModelEdits {
     /// `e` of [`cadence_model::force::ContactFriction::kink_smoothing`]): OpenSim's law has a
     /// corner there that exact-Hessian solvers step across without converging.
     pub contact_friction_smoothing: Option<f64>,
+    /// Remove every muscle (Moco's `ModOpRemoveMuscles`), for a torque-driven model.
+    pub remove_muscles: bool,
+    /// `[[model.coordinate_actuators]]`: torque actuators added on named coordinates
+    /// ([`crate::model_additions`]).
+    pub coordinate_actuators: Vec<crate::model_additions::AddedActuators>,
+    /// `[[model.coordinate_forces]]`: ExpressionBasedCoordinateForces added (passive joint torques).
+    pub coordinate_forces: Vec<crate::model_additions::AddedCoordinateForce>,
 }
 
 /// `[model.move_joint]`: a translation added to a joint's location in its parent body's frame
@@ -174,6 +181,25 @@ pub fn load(spec: &ModelSpec) -> Result<LoadedModel, String> {
 
 /// Apply `edits` to `model`.
 pub fn apply_edits(model: &mut Model, edits: &ModelEdits) -> Result<(), String> {
+    if edits.remove_muscles {
+        let other = [
+            (edits.muscles != MuscleChoice::AsFile, "model.muscles"),
+            (edits.rigid_tendons, "model.rigid_tendons"),
+            (edits.ignore_passive_fiber_forces, "model.ignore_passive_fiber_forces"),
+            (edits.active_force_width_scale.is_some(), "model.active_force_width_scale"),
+            (edits.function_based_paths.is_some(), "model.function_based_paths"),
+        ];
+        if let Some((_, key)) = other.iter().find(|(set, _)| *set) {
+            return Err(format!("{key} edits muscles, and model.remove_muscles removes them all: give one or the other"));
+        }
+        crate::model_additions::remove_muscles(model)?;
+    }
+    for (i, a) in edits.coordinate_actuators.iter().enumerate() {
+        crate::model_additions::add_coordinate_actuators(model, a, i)?;
+    }
+    for (i, f) in edits.coordinate_forces.iter().enumerate() {
+        crate::model_additions::add_coordinate_force(model, f, i)?;
+    }
     if edits.muscles == MuscleChoice::Degroote {
         model.muscles = model.muscles.iter().map(cadence_model::muscle::convert::replace_with_degroote).collect();
     }

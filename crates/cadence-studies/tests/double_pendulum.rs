@@ -48,7 +48,7 @@ fn swing_up_matches_moco() {
         metabolics: vec![],
     });
     let acts = (0..2)
-        .map(|c| TaskActuator { name: format!("tau{}", c + 1), coordinate: c, optimal_force: 1.0, control_bounds: [-100.0, 100.0] })
+        .map(|c| TaskActuator::direct(format!("tau{}", c + 1), c, 1.0, [-100.0, 100.0]))
         .collect();
     let (mut p, lay) = explicit_torque_problem(model, Duration::Fixed(2.0), acts, 50.0).unwrap();
     p.states[lay.q[0]].initial = Some([-PI / 2.0; 2]);

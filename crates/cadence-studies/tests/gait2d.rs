@@ -120,9 +120,52 @@ fn moco_2d_walking_tracking_then_prediction() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Every block of both gait problems (floating-base inverse dynamics, the contacts, contact and
+/// The torque-driven skeletal variant (prediction-torque.toml: muscles removed, torque actuators
+/// with 35 ms activation, passive joint torques, accelerations in the cost) predicts the gait
+/// from Moco's tracking solution (the fixture's kinematics; the torque activations, absent there,
+/// start at 0): it converges at the target speed, symmetric, and the joint moments the outputs
+/// report (inverse dynamics less the passive and contact forces) are the actuators' torques,
+/// 150 N m times their activations, at every point.
+#[test]
+fn torque_driven_prediction_from_mocos_tracking_solution() {
+    let Some(d) = data() else { return };
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
+    let dir = std::env::temp_dir().join(format!("cadence-gait2d-torque-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(example("prediction-torque.toml")).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
+    std::fs::write(dir.join("prediction-torque.toml"), text).unwrap();
+    let loaded = study::load(&dir.join("prediction-torque.toml"), Some(&d)).unwrap();
+    let r = run::run_gait(&loaded, &mut run::Quiet).unwrap();
+    let (sol, g, gp) = (&r.solution, &r.outputs.numbers, &r.problem);
+    println!("torque-driven prediction: {:?} {} it, objective {:.7}, {:.2} s, speed {:.4}, duration {:.4}, stride {:.4} m, symmetry {:.2e}", sol.status, sol.iterations, sol.objective, sol.timing.total_s, g.average_speed_m_s, g.duration_s, g.stride_length_m, g.max_symmetry_error);
+    assert!(gp.model.muscles.is_empty());
+    assert!(gp.warnings.iter().any(|w| w.contains("12 variables not in the files") && w.contains("tau_knee_angle_r_activation")), "{:?}", gp.warnings);
+    assert!(matches!(sol.status, Status::Optimal), "{:?}", sol.status);
+    assert!((g.average_speed_m_s - 1.2).abs() < 0.012, "speed {}", g.average_speed_m_s);
+    assert!(g.max_symmetry_error < 1e-6, "{} {}", g.max_symmetry_error, g.worst_symmetry_row);
+    let labels = &r.outputs.labels;
+    let mut checked = 0;
+    for (k, a) in gp.actuators.iter().enumerate().filter(|(_, a)| a.name.starts_with("tau_")) {
+        assert_eq!((a.optimal_force, a.activation.as_ref().map(|x| x.time_constant)), (150.0, Some(0.035)));
+        let column = labels.iter().position(|l| *l == format!("{}_moment", gp.model.multibody.coordinates[a.coordinate].name)).unwrap();
+        let state = gp.vars.actuator_activations[k].unwrap();
+        for row in &r.outputs.rows {
+            // Rows are at the mesh points (time from task.initial_time = 0).
+            let p = sol.trajectory.time.iter().position(|&t| t == row[0]).unwrap();
+            let x = &sol.trajectory.states[p];
+            let torque = a.optimal_force * x[state];
+            assert!((row[column] - torque).abs() < 1e-2, "{}: moment {} vs actuator {torque}", a.name, row[column]);
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 6 * r.outputs.rows.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every block of the gait problems (floating-base inverse dynamics, the contacts, contact and
 /// state tracking, the centre of mass's speed, effort per distance with a free final time, the
-/// knee cuff) against finite differences, on a 3-node mesh off the guess. The friction kink is
+/// knee cuff; the torque-driven variant's actuator activations, passive torques and
+/// accelerations) against finite differences, on a 3-node mesh off the guess. The friction kink is
 /// rounded (`model.contact_friction_smoothing`): across OpenSim's corner no difference quotient
 /// converges (measured without it: 1.6e-6 in the Jacobian). The Hessian's bound is 1e-5: the
 /// contacts' third derivatives (Hertz `d^1.5` near touch-down) leave the extrapolated difference
@@ -139,7 +182,9 @@ fn gait_blocks_match_finite_differences() {
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(example("prediction.toml")).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
     std::fs::write(dir.join("prediction.toml"), text).unwrap();
-    for (file, cuff) in [("tracking.toml", false), ("prediction.toml", false), ("prediction.toml", true)] {
+    let text = std::fs::read_to_string(example("prediction-torque.toml")).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
+    std::fs::write(dir.join("prediction-torque.toml"), text).unwrap();
+    for (file, cuff) in [("tracking.toml", false), ("prediction.toml", false), ("prediction.toml", true), ("prediction-torque.toml", false)] {
         let path = if file == "tracking.toml" { example(file) } else { dir.join(file) };
         let mut loaded = study::load(&path, Some(&d)).unwrap();
         if cuff {

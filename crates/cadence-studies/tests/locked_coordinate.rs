@@ -27,7 +27,7 @@ fn pendulum(locked: bool) -> Arc<Model> {
 
 #[test]
 fn locked_coordinate_is_held_at_its_default() {
-    let shoulder = vec![TaskActuator { name: "tau1".into(), coordinate: 0, optimal_force: 1.0, control_bounds: [-100.0, 100.0] }];
+    let shoulder = vec![TaskActuator::direct("tau1", 0, 1.0, [-100.0, 100.0])];
     let opts = ImplicitOptions { actuators: shoulder, ..Default::default() };
     let (mut p, lay) = implicit_problem(pendulum(true), Duration::Fixed(1.0), &opts).unwrap();
     // Bounds: value at the default, speed and acceleration zero; its equation of motion free.

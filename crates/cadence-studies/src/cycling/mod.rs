@@ -349,7 +349,7 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     let mut actuators = vec![];
     if isokinetic {
         // A motor holds the crank speed; its torque is a control.
-        actuators.push(TaskActuator { name: "ergometer_torque".into(), coordinate: crank, optimal_force: 100.0, control_bounds: [-10.0, 10.0] });
+        actuators.push(TaskActuator::direct("ergometer_torque", crank, 100.0, [-10.0, 10.0]));
     }
     let sweep = 2.0 * PI * task.revolutions;
     // A free cadence: the duration of the revolutions is a variable, starting from `t_end`.

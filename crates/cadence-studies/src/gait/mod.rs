@@ -127,6 +127,11 @@ pub struct GaitGuess {
     pub kind: GaitGuessKind,
     pub states: Option<PathBuf>,
     pub controls: Option<PathBuf>,
+    /// With `kind = "file"`: variables the files have no column for start where a reference
+    /// guess starts them (muscle activations and excitations 0.1, everything else 0), and the
+    /// run lists them; without it a missing column is an error. For a guess from another model's
+    /// solution: a torque-driven model started from a muscle-driven gait's kinematics.
+    pub fill_missing: bool,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -158,6 +163,11 @@ pub struct GaitTask {
     /// The centre of mass's forward velocity averaged over the motion (m/s).
     pub average_speed_m_s: Option<f64>,
     pub effort: GaitEffort,
+    /// `[task.acceleration_effort]`: the same form over the coordinates' accelerations (the
+    /// implicit formulation's controls), `weight * integral sum |qddot|^exponent dt`, optionally
+    /// per distance: the joint-acceleration term of Falisse et al. 2019's and Chen et al.'s gait
+    /// costs, which keeps a torque-driven gait from exploiting jerky motion.
+    pub acceleration_effort: Option<GaitEffort>,
     pub state_tracking: Option<StateTracking>,
     pub contact_tracking: Option<ContactTracking>,
     pub bounds: Vec<BoundSpec>,
@@ -177,6 +187,7 @@ impl Default for GaitTask {
             final_time_range: None,
             average_speed_m_s: None,
             effort: GaitEffort::default(),
+            acceleration_effort: None,
             state_tracking: None,
             contact_tracking: None,
             bounds: vec![],
@@ -210,14 +221,17 @@ impl GaitTask {
         }
         if let Some(v) = self.average_speed_m_s {
             check_range("task.average_speed_m_s", v, -20.0, 20.0)?;
-            if v == 0.0 && self.effort.divide_by_displacement {
-                return Err("task.effort.divide_by_displacement with task.average_speed_m_s = 0: no distance to divide by".into());
-            }
         }
-        check_range("task.effort.weight", self.effort.weight, 0.0, 1e6)?;
-        check_range("task.effort.exponent", self.effort.exponent, 2.0, 10.0)?;
-        if self.effort.divide_by_displacement && self.average_speed_m_s.is_none() {
-            return Err("task.effort.divide_by_displacement needs task.average_speed_m_s (the distance is speed times duration)".into());
+        for (key, e) in [("task.effort", Some(&self.effort)), ("task.acceleration_effort", self.acceleration_effort.as_ref())] {
+            let Some(e) = e else { continue };
+            check_range(&format!("{key}.weight"), e.weight, 0.0, 1e6)?;
+            check_range(&format!("{key}.exponent"), e.exponent, 2.0, 10.0)?;
+            if e.divide_by_displacement && self.average_speed_m_s.is_none() {
+                return Err(format!("{key}.divide_by_displacement needs task.average_speed_m_s (the distance is speed times duration)"));
+            }
+            if e.divide_by_displacement && self.average_speed_m_s == Some(0.0) {
+                return Err(format!("{key}.divide_by_displacement with task.average_speed_m_s = 0: no distance to divide by"));
+            }
         }
         if let Some(s) = &self.state_tracking {
             check_range("task.state_tracking.weight", s.weight, 0.0, 1e6)?;
@@ -242,6 +256,9 @@ impl GaitTask {
         self.defect_scale.validate()?;
         match (self.guess.kind, &self.guess.states, &self.guess.controls) {
             (GaitGuessKind::Reference, None, None) => {
+                if self.guess.fill_missing {
+                    return Err("task.guess.fill_missing applies to a guess from files (task.guess.kind = \"file\")".into());
+                }
                 if self.state_tracking.is_none() {
                     return Err("task.guess.kind = \"reference\" (the default) takes the coordinates of task.state_tracking, which this task has not: give task.guess.kind = \"file\" with states and controls files".into());
                 }
@@ -302,15 +319,16 @@ pub fn mirror_name(name: &str) -> String {
     }).collect::<Vec<_>>().join("_")
 }
 
-/// The model's coordinate actuators as task controls (the implicit formulation takes actuators
-/// through its options), removed from its forces; any other actuator is refused.
+/// The model's coordinate actuators (with or without first-order activation) as task controls
+/// (the implicit formulation takes actuators through its options), removed from its forces; any
+/// other actuator is refused.
 fn take_actuators(model: &mut Model) -> Result<Vec<TaskActuator>, String> {
     let mut out = vec![];
     let mut kept = vec![];
     for f in std::mem::take(&mut model.forces) {
         match f {
-            ForceElement::CoordinateActuator(a) if a.activation.is_none() => {
-                out.push(TaskActuator { name: a.name.clone(), coordinate: a.coordinate, optimal_force: a.optimal_force, control_bounds: a.control_range });
+            ForceElement::CoordinateActuator(a) => {
+                out.push(TaskActuator { name: a.name.clone(), coordinate: a.coordinate, optimal_force: a.optimal_force, control_bounds: a.control_range, activation: a.activation.clone() });
             }
             f if f.is_actuator() => return Err(format!("the gait task drives coordinate actuators only; '{}' is another kind of actuator", f.name())),
             f => kept.push(f),
@@ -336,6 +354,22 @@ fn feet(model: &Model) -> Vec<Foot> {
     }
     feet.sort_by(|a, b| a.name.cmp(&b.name).reverse());
     feet
+}
+
+/// `e.weight * integral sum |u|^exponent dt` over `controls` (name, control index), per distance
+/// with `divide_by_displacement` (validated to come with a speed).
+fn add_effort(problem: &mut Problem, label: &str, e: &GaitEffort, speed: Option<f64>, controls: &[(String, usize)]) {
+    if e.weight == 0.0 {
+        return;
+    }
+    let (weight, kind) = match (e.divide_by_displacement, speed) {
+        (true, Some(v)) => (e.weight / v.abs(), CostKind::Mean),
+        _ => (e.weight, CostKind::Integral),
+    };
+    let block = Arc::new(PowerSum { n: 1, exponent: e.exponent });
+    for (name, c) in controls {
+        problem.costs.push(Cost { term: Term::new(format!("{label} {name}"), block.clone(), vec![VarRef::Control(*c)]), weight, kind });
+    }
 }
 
 /// The coordinates that move any of `bodies`.
@@ -378,16 +412,11 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
 
     // Effort of every control.
     let controls: Vec<(String, usize)> = model.muscles.iter().map(|m| m.name.clone()).zip(vars.e.iter().copied()).chain(actuators.iter().map(|a| a.name.clone()).zip(vars.actuator_controls.iter().copied())).collect();
-    let e = &task.effort;
-    if e.weight > 0.0 {
-        let (weight, kind) = match (e.divide_by_displacement, task.average_speed_m_s) {
-            (true, Some(v)) => (e.weight / v.abs(), CostKind::Mean),
-            _ => (e.weight, CostKind::Integral),
-        };
-        let block = Arc::new(PowerSum { n: 1, exponent: e.exponent });
-        for (name, c) in &controls {
-            problem.costs.push(Cost { term: Term::new(format!("effort {name}"), block.clone(), vec![VarRef::Control(*c)]), weight, kind });
-        }
+    add_effort(&mut problem, "effort", &task.effort, task.average_speed_m_s, &controls);
+    if let Some(e) = &task.acceleration_effort {
+        let unlocked = model.multibody.coordinates.iter().zip(&vars.qdd).filter(|(c, _)| !c.locked);
+        let accelerations: Vec<(String, usize)> = unlocked.map(|(c, &u)| (c.name.clone(), u)).collect();
+        add_effort(&mut problem, "accelerations", e, task.average_speed_m_s, &accelerations);
     }
 
     // Symmetry (half stride) or periodicity (full stride) of every state but the forward
@@ -410,11 +439,12 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
         };
         pairs.push((name.clone(), VarRef::State(i), VarRef::State(partner)));
     }
-    for (a, &c) in actuators.iter().zip(&vars.actuator_controls) {
+    // An actuator with activation is paired through its activation state, as a muscle is.
+    for (a, &c) in actuators.iter().zip(&vars.actuator_controls).filter(|(a, _)| a.activation.is_none()) {
         let partner = match task.stride {
             Stride::Half => {
                 let m = mirror_name(&a.name);
-                actuators.iter().position(|b| b.name == m).map(|j| vars.actuator_controls[j]).ok_or_else(|| format!("task.stride = \"half\": actuator '{}' has no mirror '{m}'", a.name))?
+                actuators.iter().position(|b| b.name == m && b.activation.is_none()).map(|j| vars.actuator_controls[j]).ok_or_else(|| format!("task.stride = \"half\": actuator '{}' has no mirror '{m}'", a.name))?
             }
             Stride::Full => c,
         };
@@ -546,7 +576,13 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
     let mut gp = GaitProblem { model, osim, vars, problem, guess: Trajectory::default(), task: task.clone(), actuators, feet, forward, symmetry_rows, warnings };
     gp.guess = match task.guess.kind {
         GaitGuessKind::Reference => reference_guess(&gp, reference_motion.as_deref().ok_or("internal: a reference guess without a reference")?),
-        GaitGuessKind::File => file_guess(&gp)?,
+        GaitGuessKind::File => {
+            let (traj, filled) = file_guess(&gp)?;
+            if !filled.is_empty() {
+                gp.warnings.push(format!("task.guess: {} variables not in the files start at defaults (activations and excitations 0.1, others 0): {}", filled.len(), filled.join(", ")));
+            }
+            traj
+        }
     };
     if let Duration::Free { lower, upper, .. } = gp.problem.duration {
         let d = gp.duration(&gp.guess).clamp(lower, upper);
@@ -568,18 +604,11 @@ fn reference_guess(gp: &GaitProblem, motion: &PrescribedMotion) -> Trajectory {
     let mut controls = vec![];
     for &t in &time {
         let (q, qd, qdd) = motion.at(&gp.model, t0 + t);
-        let mut x = vec![0.0; p.states.len()];
-        let mut u = vec![0.0; p.controls.len()];
+        let (mut x, mut u) = starting_values(gp);
         for c in 0..q.len() {
             x[v.q[c]] = q[c].clamp(p.states[v.q[c]].lower, p.states[v.q[c]].upper);
             x[v.qd[c]] = qd[c];
             u[v.qdd[c]] = qdd[c];
-        }
-        for &a in &v.a {
-            x[a] = 0.1;
-        }
-        for &e in &v.e {
-            u[e] = 0.1;
         }
         states.push(x);
         controls.push(u);
@@ -587,9 +616,25 @@ fn reference_guess(gp: &GaitProblem, motion: &PrescribedMotion) -> Trajectory {
     Trajectory::for_problem(p, time, states, controls)
 }
 
+/// Where a guess starts the variables it has no data for: muscle activations and excitations
+/// 0.1, everything else 0 (states, controls).
+fn starting_values(gp: &GaitProblem) -> (Vec<f64>, Vec<f64>) {
+    let p = &gp.problem;
+    let mut x = vec![0.0; p.states.len()];
+    let mut u = vec![0.0; p.controls.len()];
+    for &a in &gp.vars.a {
+        x[a] = 0.1;
+    }
+    for &e in &gp.vars.e {
+        u[e] = 0.1;
+    }
+    (x, u)
+}
+
 /// A previous gait solution (states.sto, controls.sto as Cadence writes them): every variable by
-/// its name, at the file's rows, time from 0.
-fn file_guess(gp: &GaitProblem) -> Result<Trajectory, String> {
+/// its name, at the file's rows, time from 0. With `fill_missing`, variables the files lack start
+/// at [`starting_values`] and are listed in the second value.
+fn file_guess(gp: &GaitProblem) -> Result<(Trajectory, Vec<String>), String> {
     let g = &gp.task.guess;
     let (sf, cf) = (g.states.as_ref().unwrap(), g.controls.as_ref().unwrap());
     let st = cadence_osim::read_storage(sf).map_err(|e| format!("task.guess.states: {e}"))?;
@@ -598,15 +643,23 @@ fn file_guess(gp: &GaitProblem) -> Result<Trajectory, String> {
         return Err(format!("task.guess: {} and {} must have the same times (at least two rows), as a Cadence run writes them", sf.display(), cf.display()));
     }
     let p = &gp.problem;
-    let column = |t: &cadence_osim::Table, file: &PathBuf, name: &str, key: &str| -> Result<Vec<f64>, String> {
-        let col = t.column(name).ok_or_else(|| format!("{key}: {} has no column '{name}'", file.display()))?;
+    let (x0, u0) = starting_values(gp);
+    let mut filled = vec![];
+    let mut column = |t: &cadence_osim::Table, file: &PathBuf, name: &str, key: &str, start: f64| -> Result<Vec<f64>, String> {
+        let Some(col) = t.column(name) else {
+            if g.fill_missing {
+                filled.push(name.to_string());
+                return Ok(vec![start; t.nrows()]);
+            }
+            return Err(format!("{key}: {} has no column '{name}' (task.guess.fill_missing = true starts such variables at defaults)", file.display()));
+        };
         match col.iter().position(|v| !v.is_finite()) {
             Some(r) => Err(format!("{key}: {}: column '{name}' is {} at row {}: expected a number", file.display(), col[r], r + 1)),
             None => Ok(col.to_vec()),
         }
     };
-    let scols: Vec<Vec<f64>> = p.states.iter().map(|s| column(&st, sf, &s.name, "task.guess.states")).collect::<Result<_, _>>()?;
-    let ccols: Vec<Vec<f64>> = p.controls.iter().map(|s| column(&ct, cf, &s.name, "task.guess.controls")).collect::<Result<_, _>>()?;
+    let scols: Vec<Vec<f64>> = p.states.iter().zip(&x0).map(|(s, &v)| column(&st, sf, &s.name, "task.guess.states", v)).collect::<Result<_, _>>()?;
+    let ccols: Vec<Vec<f64>> = p.controls.iter().zip(&u0).map(|(c, &v)| column(&ct, cf, &c.name, "task.guess.controls", v)).collect::<Result<_, _>>()?;
     let start = st.time[0];
     let time: Vec<f64> = st.time.iter().map(|t| t - start).collect();
     let states = (0..time.len()).map(|k| scols.iter().map(|c| c[k]).collect()).collect();
@@ -617,7 +670,7 @@ fn file_guess(gp: &GaitProblem) -> Result<Trajectory, String> {
         let own = *traj.time.last().unwrap();
         traj.time.iter_mut().for_each(|t| *t *= d / own);
     }
-    Ok(traj)
+    Ok((traj, filled))
 }
 
 #[cfg(test)]

@@ -125,6 +125,9 @@ impl<'de> Deserialize<'de> for ModelSpec {
                         "move_joint" => edits.move_joint = Some(m.next_value()?),
                         "knee_cuff" => edits.knee_cuff = m.next_value()?,
                         "contact_friction_smoothing" => edits.contact_friction_smoothing = Some(m.next_value()?),
+                        "remove_muscles" => edits.remove_muscles = m.next_value()?,
+                        "coordinate_actuators" => edits.coordinate_actuators = m.next_value()?,
+                        "coordinate_forces" => edits.coordinate_forces = m.next_value()?,
                         "ignore_passive_fiber_forces" => edits.ignore_passive_fiber_forces = m.next_value()?,
                         "active_force_width_scale" => edits.active_force_width_scale = Some(m.next_value()?),
                         "weld_joints" => edits.weld_joints = m.next_value()?,
@@ -133,7 +136,7 @@ impl<'de> Deserialize<'de> for ModelSpec {
                     }
                     Ok(())
                 };
-                const KEYS: &[&str] = &["kind", "file", "wrap", "muscles", "springs_to_constraints", "rigid_tendons", "move_joint", "ignore_passive_fiber_forces", "active_force_width_scale", "weld_joints", "function_based_paths", "knee_cuff", "contact_friction_smoothing"];
+                const KEYS: &[&str] = &["kind", "file", "wrap", "muscles", "springs_to_constraints", "rigid_tendons", "move_joint", "ignore_passive_fiber_forces", "active_force_width_scale", "weld_joints", "function_based_paths", "knee_cuff", "contact_friction_smoothing", "remove_muscles", "coordinate_actuators", "coordinate_forces"];
                 let mut passed = vec![];
                 let filter = KeyFilter { inner: map, keys: KEYS, take: &mut take, passed: &mut passed };
                 let rider = BikeRiderParams::deserialize(de::value::MapAccessDeserializer::new(filter))?;

@@ -441,7 +441,11 @@ pub fn describe_gait(p: &crate::gait::GaitProblem) -> String {
     if t.contact_tracking.is_some() {
         s.push_str(", contact tracking");
     }
-    s.push_str(&format!(", effort {} x |u|^{}{}", t.effort.weight, t.effort.exponent, if t.effort.divide_by_displacement { " per distance" } else { "" }));
+    let per = |e: &crate::gait::GaitEffort| if e.divide_by_displacement { " per distance" } else { "" };
+    s.push_str(&format!(", effort {} x |u|^{}{}", t.effort.weight, t.effort.exponent, per(&t.effort)));
+    if let Some(a) = &t.acceleration_effort {
+        s.push_str(&format!(", accelerations {} x |qddot|^{}{}", a.weight, a.exponent, per(a)));
+    }
     s
 }
 
