@@ -1,11 +1,14 @@
 //! Exact derivatives of small vector functions written once, generic over [`Real`].
 //!
-//! A function implements [`VectorFn`]; [`jacobian`] seeds one [`Dual`] direction per input and
-//! [`weighted_hessian`] seeds two [`HyperDual`] directions per input pair, giving the Hessian of
-//! `sum_i w_i f_i(x)` (the block's share of the Lagrangian). These are dense derivatives, meant
-//! for blocks of a few inputs; the transcription assembles the sparse whole from them.
+//! A function implements [`VectorFn`]; [`jacobian`] and [`weighted_hessian`] give its dense
+//! Jacobian and the Hessian of `sum_i w_i f_i(x)` (the block's share of the Lagrangian); the
+//! transcription assembles the sparse whole from them. A function of a few inputs is
+//! differentiated with dual numbers (one [`Dual`] direction per input, two [`HyperDual`]
+//! directions per input pair); one of [`tape::TAPE_MIN_INPUTS`] or more from a recorded tape
+//! ([`tape`]: one evaluation, then sweeps that cost O(n) per operation).
 
 use crate::scalar::{Dual, HyperDual, Real};
+use crate::tape;
 
 /// A function `R^n -> R^m`, generic over the scalar.
 pub trait VectorFn: Send + Sync {
@@ -33,6 +36,15 @@ pub fn values<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], out: &mut [f64]
 
 /// Dense Jacobian, row-major `m x n`, written to `jac`.
 pub fn jacobian<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], jac: &mut [f64]) {
+    if f.n_in() >= tape::TAPE_MIN_INPUTS {
+        tape::jacobian(f, x, p, jac)
+    } else {
+        jacobian_dual(f, x, p, jac)
+    }
+}
+
+/// [`jacobian`] with one dual-number pass per input.
+pub fn jacobian_dual<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], jac: &mut [f64]) {
     let (n, m) = (f.n_in(), f.n_out());
     let mut xd: Vec<Dual<f64>> = x.iter().map(|&v| Dual::new(v, 0.0)).collect();
     let mut out = vec![Dual::<f64>::cst(0.0); m];
@@ -50,6 +62,16 @@ pub fn jacobian<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], jac: &mut [f6
 /// Lower triangle (row >= col) of the Hessian of `sum_i w[i] f_i(x)`, packed row by row:
 /// entry (r, c) at `r * (r + 1) / 2 + c`.
 pub fn weighted_hessian<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+    if f.n_in() >= tape::TAPE_MIN_INPUTS {
+        tape::weighted_hessian(f, x, p, w, hess)
+    } else {
+        weighted_hessian_hyperdual(f, x, p, w, hess)
+    }
+}
+
+/// [`weighted_hessian`] with one hyper-dual pass per input pair (skipping the pairs
+/// [`VectorFn::zero_second_derivative`] names).
+pub fn weighted_hessian_hyperdual<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
     let (n, m) = (f.n_in(), f.n_out());
     let mut xh: Vec<HyperDual> = x.iter().map(|&v| HyperDual::seed(v, 0.0, 0.0)).collect();
     let mut out = vec![HyperDual::cst(0.0); m];

@@ -471,6 +471,33 @@ impl Nlp for SparseNlp {
     }
 }
 
+/// Largest relative differences between every block instance's derivatives and the same
+/// derivatives with dual numbers ([`Block::jacobian_dual`], [`Block::hessian_dual`]), at `x` with
+/// output weights that vary from output to output. Blocks of many inputs are differentiated on a
+/// tape (`cadence_ad::tape`); this checks the tape on the problem's own blocks. (Jacobian,
+/// Hessian.)
+pub fn tape_vs_dual_errors(nlp: &SparseNlp, x: &[f64]) -> (f64, f64) {
+    let rel = |a: f64, b: f64| (a - b).abs() / (1.0 + a.abs().max(b.abs()));
+    let (mut ej, mut eh) = (0.0f64, 0.0f64);
+    for inst in &nlp.instances {
+        let b = &inst.block;
+        let xl = nlp.local_x(inst, x);
+        let (n, m) = (b.n_in(), b.n_out());
+        let (mut j1, mut j2) = (vec![0.0; n * m], vec![0.0; n * m]);
+        b.jacobian(&xl, &inst.params, &mut j1);
+        b.jacobian_dual(&xl, &inst.params, &mut j2);
+        ej = j1.iter().zip(&j2).fold(ej, |e, (a, c)| e.max(rel(*a, *c)));
+        if !b.is_linear() {
+            let w: Vec<f64> = (0..m).map(|i| 0.9 - 0.3 * ((i % 7) as f64)).collect();
+            let (mut h1, mut h2) = (vec![0.0; n * (n + 1) / 2], vec![0.0; n * (n + 1) / 2]);
+            b.hessian(&xl, &inst.params, &w, &mut h1);
+            b.hessian_dual(&xl, &inst.params, &w, &mut h2);
+            eh = h1.iter().zip(&h2).fold(eh, |e, (a, c)| e.max(rel(*a, *c)));
+        }
+    }
+    (ej, eh)
+}
+
 /// Largest relative differences of the Jacobian and Hessian against central finite differences
 /// of the constraints and of the Lagrangian gradient, at `x` with multipliers `lambda`.
 /// For tests: it is how every block type's derivatives are checked.

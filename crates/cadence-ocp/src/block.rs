@@ -16,6 +16,10 @@ pub trait Block: Send + Sync {
     /// Packed lower triangle of the Hessian of `w . f(x)`.
     fn hessian(&self, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]);
     fn is_linear(&self) -> bool;
+    /// [`Block::jacobian`] and [`Block::hessian`] with dual numbers whatever the number of
+    /// inputs: the reference the tape's derivatives are checked against.
+    fn jacobian_dual(&self, x: &[f64], p: &[f64], jac: &mut [f64]);
+    fn hessian_dual(&self, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]);
 }
 
 impl<F: VectorFn> Block for F {
@@ -40,5 +44,11 @@ impl<F: VectorFn> Block for F {
     }
     fn is_linear(&self) -> bool {
         VectorFn::is_linear(self)
+    }
+    fn jacobian_dual(&self, x: &[f64], p: &[f64], jac: &mut [f64]) {
+        ad::jacobian_dual(self, x, p, jac)
+    }
+    fn hessian_dual(&self, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+        ad::weighted_hessian_hyperdual(self, x, p, w, hess)
     }
 }

@@ -15,8 +15,10 @@ fn check(params: BikeRiderParams, task: CyclingTask, scheme: Scheme) {
     // no derivative is accidentally zero.
     let x: Vec<f64> = tr.nlp.x0.iter().enumerate().map(|(i, v)| v + 0.01 * (((i * 37) % 13) as f64 - 6.5) / 6.5).collect();
     let lambda: Vec<f64> = (0..tr.nlp.row_names.len()).map(|i| 0.5 - 0.1 * ((i * 3 % 11) as f64)).collect();
+    let (tj, th) = cadence_ocp::assembly::tape_vs_dual_errors(&tr.nlp, &x);
+    assert!(tj < 1e-12 && th < 1e-10, "tape against dual numbers: Jacobian {tj:e}, Hessian {th:e}");
     let (ej, eh) = derivative_errors(&tr.nlp, &x, 0.7, &lambda);
-    println!("{scheme:?}: max relative error Jacobian {ej:.2e}, Hessian {eh:.2e}");
+    println!("{scheme:?}: max relative error Jacobian {ej:.2e}, Hessian {eh:.2e}; tape against dual numbers {tj:.1e}, {th:.1e}");
     assert!(ej < 1e-6, "Jacobian relative error {ej:e}");
     assert!(eh < 1e-6, "Hessian relative error {eh:e}");
 }

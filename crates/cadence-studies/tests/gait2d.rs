@@ -206,6 +206,9 @@ fn gait_blocks_match_finite_differences() {
         let lambda: Vec<f64> = (0..tr.nlp.row_names.len()).map(|i| 0.5 - 0.1 * ((i * 3 % 11) as f64)).collect();
         // Stiff contacts: Richardson-extrapolated differences (the plain central difference's
         // truncation error reaches 2e-6 on the contact blocks).
+        let (tj, th) = cadence_ocp::assembly::tape_vs_dual_errors(&tr.nlp, &x);
+        println!("{file} (cuff {cuff}): tape against dual numbers: Jacobian {tj:.2e}, Hessian {th:.2e}");
+        assert!(tj < 1e-12 && th < 1e-10, "{file}: tape against dual numbers: Jacobian {tj:e}, Hessian {th:e}");
         let (ej, eh) = derivative_errors_with(&tr.nlp, &x, 0.7, &lambda, 1e-5);
         println!("{file} (cuff {cuff}): max relative error Jacobian {ej:.2e}, Hessian {eh:.2e}");
         assert!(ej < 1e-6, "{file}: Jacobian relative error {ej:e}");

@@ -160,3 +160,23 @@ fn function_based_paths_bring_the_objective_to_mocos() {
     let e = run::run_inverse(&with_reactions, &mut run::Quiet).err().unwrap();
     assert!(e.contains("function-based path"), "{e}");
 }
+
+/// The inverse problems' blocks (the balance with its 80 muscles' tensions, function-based
+/// paths, the knee-load goal) differentiated on the tape equal their dual-number derivatives,
+/// at the static-optimisation guess moved off itself.
+#[test]
+fn inverse_blocks_tape_matches_dual_numbers() {
+    let Some(d) = data() else { return };
+    for name in ["walking.toml", "walking-function-paths.toml"] {
+        let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d").join(name);
+        let loaded = study::load(&file, Some(&d)).unwrap();
+        let study::Task::Inverse(task) = &loaded.study.task else { unreachable!("an inverse study") };
+        let model = cadence_studies::source::load(&loaded.study.model).unwrap();
+        let p = cadence_studies::inverse::build(model, task).unwrap();
+        let tr = cadence_ocp::transcribe(&p.problem, loaded.study.mesh.scheme, 5, &p.guess).unwrap();
+        let x: Vec<f64> = tr.nlp.x0.iter().enumerate().map(|(i, v)| v + 0.01 * (((i * 37) % 13) as f64 - 6.5) / 6.5).collect();
+        let (tj, th) = cadence_ocp::assembly::tape_vs_dual_errors(&tr.nlp, &x);
+        println!("{name}: tape against dual numbers: Jacobian {tj:.2e}, Hessian {th:.2e}");
+        assert!(tj < 1e-12 && th < 1e-10, "{name}: Jacobian {tj:e}, Hessian {th:e}");
+    }
+}

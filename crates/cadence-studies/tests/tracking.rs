@@ -64,6 +64,8 @@ fn tracking_blocks_have_exact_derivatives() {
     let lambda: Vec<f64> = (0..tr.nlp.row_names.len()).map(|i| 0.5 - 0.1 * ((i * 3 % 11) as f64)).collect();
     let (ej, eh) = derivative_errors(&tr.nlp, &x, 0.7, &lambda);
     assert!(ej < 1e-6 && eh < 1e-6, "Jacobian {ej:e}, Hessian {eh:e}");
+    let (tj, th) = cadence_ocp::assembly::tape_vs_dual_errors(&tr.nlp, &x);
+    assert!(tj < 1e-12 && th < 1e-10, "tape against dual numbers: Jacobian {tj:e}, Hessian {th:e}");
 }
 
 #[test]
