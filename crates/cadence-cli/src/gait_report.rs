@@ -24,6 +24,10 @@ pub fn html(title: &str, s: &GaitSummary, r: &GaitRunResult) -> String {
         rows.push(vec!["step time r / l".into(), format!("{:.4} / {:.4} s (asymmetry {:.4})", st.step_time_s[0], st.step_time_s[1], st.step_time_asymmetry)]);
         rows.push(vec!["step length r / l".into(), format!("{:.4} / {:.4} m (asymmetry {:.4})", st.step_length_m[0], st.step_length_m[1], st.step_length_asymmetry)]);
     }
+    if let (Some(m), Some(cot)) = (&g.metabolics, g.cost_of_transport_j_per_kg_m) {
+        rows.push(vec!["metabolic rate".into(), format!("{:.1} W ({:.3} W/kg, {}, basal {:.1} W)", m.average_total_w, m.average_total_w_per_kg, esc(&m.probe), m.basal_w)]);
+        rows.push(vec!["cost of transport".into(), format!("{cot:.3} J/(kg m)")]);
+    }
     for f in &g.feet {
         rows.push(vec![format!("peak vertical force {}", esc(&f.foot)), format!("{:.1} N ({:.2} BW), contact {:.0} % of the points", f.peak_vertical_force_n, f.peak_vertical_force_bw, 100.0 * f.contact_fraction)]);
     }

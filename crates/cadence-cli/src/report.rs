@@ -203,7 +203,9 @@ pub fn summary_html(s: &Summary) -> String {
     ]);
     if let Some(m) = &s.metabolics {
         rows.push(vec!["metabolic rate".into(), format!("{:.1} W ({:.2} W/kg, basal {:.1} W; {})", m.average_total_w, m.average_total_w_per_kg, m.basal_w, m.model)]);
-        rows.push(vec!["gross efficiency".into(), format!("{:.1} %", 100.0 * m.gross_efficiency)]);
+        if let Some(e) = m.gross_efficiency {
+            rows.push(vec!["gross efficiency".into(), format!("{:.1} %", 100.0 * e)]);
+        }
     }
     rows.extend([
         vec!["max constraint violation".into(), format!("{:.2e} ({})", s.max_violation, s.worst_constraint)],

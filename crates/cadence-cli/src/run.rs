@@ -118,7 +118,9 @@ fn print_result(s: &Summary, r: &RunResult) {
     row("average cadence", format!("{:.2} rpm", s.average_cadence_rpm));
     if let Some(m) = &s.metabolics {
         row("metabolic rate", format!("{:.1} W ({:.2} W/kg, basal {:.1} W; {})", m.average_total_w, m.average_total_w_per_kg, m.basal_w, m.model));
-        row("gross efficiency", format!("{:.1} % (mean crank power / mean metabolic rate)", 100.0 * m.gross_efficiency));
+        if let Some(e) = m.gross_efficiency {
+            row("gross efficiency", format!("{:.1} % (mean crank power / mean metabolic rate)", 100.0 * e));
+        }
     }
     row("max constraint violation", format!("{:.2e} ({})", s.max_violation, s.worst_constraint));
     let t = &r.solution.timing;
@@ -262,6 +264,10 @@ fn run_gait(loaded: &LoadedStudy, dir: &Path) -> ExitCode {
         if let Some(st) = &g.steps {
             row("step length asymmetry", format!("{:.4} ({:.4} / {:.4} m)", st.step_length_asymmetry, st.step_length_m[0], st.step_length_m[1]));
             row("step time asymmetry", format!("{:.4} ({:.4} / {:.4} s)", st.step_time_asymmetry, st.step_time_s[0], st.step_time_s[1]));
+        }
+        if let (Some(m), Some(cot)) = (&g.metabolics, g.cost_of_transport_j_per_kg_m) {
+            row("metabolic rate", format!("{:.1} W ({:.3} W/kg, {}, basal {:.1} W)", m.average_total_w, m.average_total_w_per_kg, m.probe, m.basal_w));
+            row("cost of transport", format!("{cot:.3} J/(kg m)"));
         }
     })
 }

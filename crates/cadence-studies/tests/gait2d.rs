@@ -162,10 +162,55 @@ fn torque_driven_prediction_from_mocos_tracking_solution() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `[task.metabolic]` per distance is `weight / speed` times the time average of the smoothed
+/// Bhargava rate per kg, the same rate `[task.metabolics]` reports (basal rate off): at Moco's
+/// tracking solution as the prediction's guess, the goal's terms equal `weight / 1.2` times the
+/// reported average to rounding, and the cost of transport is that average over the speed. A
+/// torque-driven model has no muscles for the goal: refused.
+#[test]
+fn metabolic_goal_is_the_reported_rate_per_distance() {
+    use cadence_ocp::{transcribe, Scheme};
+    use cadence_studies::goals::metabolics::{MetabolicsKind, MetabolicsSpec};
+    let Some(d) = data() else { return };
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
+    let dir = std::env::temp_dir().join(format!("cadence-gait2d-metabolic-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["prediction.toml", "prediction-torque.toml"] {
+        let text = std::fs::read_to_string(example(name)).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    let mut loaded = study::load(&dir.join("prediction.toml"), Some(&d)).unwrap();
+    let t = gait(&mut loaded);
+    t.metabolic = Some(cadence_studies::gait::GaitMetabolic { weight: 2.0, divide_by_displacement: true });
+    t.metabolics = Some(MetabolicsSpec { model: Some(MetabolicsKind::Bhargava2004Smoothed), basal_rate: Some(false), ..Default::default() });
+    let task = t.clone();
+    let gp = cadence_studies::gait::build(cadence_studies::source::load(&loaded.study.model).unwrap(), &task).unwrap();
+    let tr = transcribe(&gp.problem, Scheme::HermiteSimpson, 13, &gp.guess).unwrap();
+    let terms = tr.nlp.objective_terms(&tr.nlp.x0);
+    let goal: f64 = tr.nlp.term_names.iter().zip(&terms).filter(|(n, _)| n.starts_with("metabolic ")).map(|(_, v)| v).sum();
+    let out = gp.outputs(&tr.trajectory(&tr.nlp.x0), Scheme::HermiteSimpson, |p| tr.is_mesh_point(p));
+    let m = out.numbers.metabolics.as_ref().unwrap();
+    println!("goal {goal:.9}, reported {:.9} W/kg ({:.3} W), cost of transport {:?}", m.average_total_w_per_kg, m.average_total_w, out.numbers.cost_of_transport_j_per_kg_m);
+    assert_eq!(m.basal_w, 0.0);
+    assert!(m.average_total_w_per_kg > 0.5, "{}", m.average_total_w_per_kg);
+    assert!((goal - 2.0 / 1.2 * m.average_total_w_per_kg).abs() < 1e-9 * goal, "{goal} vs {}", 2.0 / 1.2 * m.average_total_w_per_kg);
+    assert_eq!(out.numbers.cost_of_transport_j_per_kg_m, Some(m.average_total_w_per_kg / out.numbers.average_speed_m_s));
+    assert!(out.labels.iter().any(|l| l == "soleus_r_metabolic_rate_W"));
+
+    let mut torque = study::load(&dir.join("prediction-torque.toml"), Some(&d)).unwrap();
+    let t = gait(&mut torque);
+    t.metabolic = Some(cadence_studies::gait::GaitMetabolic { weight: 1.0, divide_by_displacement: true });
+    let task = t.clone();
+    let e = cadence_studies::gait::build(cadence_studies::source::load(&torque.study.model).unwrap(), &task).err().unwrap();
+    println!("{e}");
+    assert!(e.contains("task.metabolic") && e.contains("muscle"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Every block of the gait problems (floating-base inverse dynamics, the contacts, contact and
 /// state tracking, the centre of mass's speed, effort per distance with a free final time, the
-/// knee cuff; the torque-driven variant's actuator activations, passive torques and
-/// accelerations) against finite differences, on a 3-node mesh off the guess. The friction kink is
+/// knee cuff, the metabolic rate per distance; the torque-driven variant's actuator activations,
+/// passive torques and accelerations) against finite differences, on a 3-node mesh off the guess. The friction kink is
 /// rounded (`model.contact_friction_smoothing`): across OpenSim's corner no difference quotient
 /// converges (measured without it: 1.6e-6 in the Jacobian). The Hessian's bound is 1e-5: the
 /// contacts' third derivatives (Hertz `d^1.5` near touch-down) leave the extrapolated difference
@@ -196,6 +241,8 @@ fn gait_blocks_match_finite_differences() {
         t.guess.controls = Some(fixture.join("controls.sto"));
         if cuff {
             t.stride = cadence_studies::gait::Stride::Full;
+        } else if file == "prediction.toml" {
+            t.metabolic = Some(cadence_studies::gait::GaitMetabolic { weight: 1.0, divide_by_displacement: true });
         }
         let task = t.clone();
         loaded.study.model.edits.contact_friction_smoothing = Some(0.05);

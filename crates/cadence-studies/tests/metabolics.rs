@@ -46,7 +46,7 @@ fn rider_outputs_carry_metabolic_rates_and_their_averages() {
             assert!(row[c] >= -1e-9, "{}: {}", cp.model.muscles[k].name, row[c]);
         }
     }
-    assert!((s.gross_efficiency - out.average_power_w / s.average_total_w).abs() < 1e-15);
+    assert!((s.gross_efficiency.unwrap() - out.average_power_w / s.average_total_w).abs() < 1e-15);
     let parts = s.average_activation_w + s.average_maintenance_w + s.average_shortening_w + s.average_work_w + s.basal_w;
     assert!(parts <= s.average_total_w * (1.0 + 1e-12), "parts {parts} above the total {}: only the 1 W/kg floor may add", s.average_total_w);
     assert!(s.muscles.len() == cp.model.muscles.len() && s.muscles.values().all(|w| *w > 0.0));
@@ -170,6 +170,6 @@ fn park_study_reports_metabolic_rates_from_fibre_length_states() {
         let sum: f64 = cols.iter().map(|&c| row[c]).sum::<f64>() + s.basal_w;
         assert!(row[total].is_finite() && (row[total] - sum).abs() <= 1e-9 * sum);
     }
-    println!("Park's optimum: crank power {:.1} W, metabolic rate {:.1} W ({:.2} W/kg), gross efficiency {:.1} %", out.average_power_w, s.average_total_w, s.average_total_w_per_kg, 100.0 * s.gross_efficiency);
-    assert!(s.average_total_w > s.basal_w && s.gross_efficiency > 0.0 && s.gross_efficiency < 1.0);
+    println!("Park's optimum: crank power {:.1} W, metabolic rate {:.1} W ({:.2} W/kg), gross efficiency {:.1} %", out.average_power_w, s.average_total_w, s.average_total_w_per_kg, 100.0 * s.gross_efficiency.unwrap());
+    assert!(s.average_total_w > s.basal_w && s.gross_efficiency.is_some_and(|e| e > 0.0 && e < 1.0));
 }

@@ -335,14 +335,7 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
             }
         }
     }
-    let metabolics = match &task.metabolics {
-        Some(spec) => {
-            let r = spec.resolve(&model)?;
-            warnings.extend(r.warnings.iter().cloned());
-            Some(r)
-        }
-        None => None,
-    };
+    let metabolics = MetabolicsSpec::resolve_task(task.metabolics.as_ref(), &model, &mut warnings)?;
     let model = Arc::new(model);
     let t_end = task.duration();
     let isokinetic = task.isokinetic();

@@ -8,7 +8,7 @@ use super::CyclingProblem;
 use crate::formulation::VariableLayout;
 use super::muscle_quantities::MuscleQuantities;
 use crate::goals::average_power::CrankPowerBlock;
-use crate::goals::metabolics::{body_mass, exact_form, model_name, muscle_output, point_rates, MetabolicsSummary};
+use crate::goals::metabolics::{body_mass, muscle_output, MetabolicSeries, MetabolicsSummary};
 use cadence_model::ad;
 use cadence_model::force::ForceElement;
 use cadence_model::model::Model;
@@ -95,16 +95,10 @@ impl CyclingProblem {
             labels.push(format!("{}_tendon_force_N", m.name));
         }
         let body_mass = body_mass(model, self.rider.as_ref());
-        if let Some(probe) = self.metabolics.as_ref().map(|r| &r.probe) {
-            labels.extend(["metabolic_rate_W".to_string(), "metabolic_rate_W_per_kg".to_string()]);
-            labels.extend(probe.muscles.iter().map(|p| format!("{}_metabolic_rate_W", model.muscles[p.muscle].name)));
+        let mut metabolic = self.metabolics.as_ref().map(|r| MetabolicSeries::new(r, body_mass));
+        if let Some(m) = &metabolic {
+            labels.extend(m.labels(model));
         }
-        // Per point: total metabolic rate, its four parts summed over the muscles, each muscle's.
-        let mut metabolic: Vec<[f64; 5]> = vec![];
-        let mut metabolic_muscles: Vec<Vec<f64>> = vec![];
-        // The smoothed model's exact form, for the difference the smoothing makes.
-        let exact = self.metabolics.as_ref().map(|r| &r.probe).and_then(exact_form);
-        let mut exact_total: Vec<f64> = vec![];
         let (power_block, power_inputs) = CrankPowerBlock::new(model, &self.vars, crank);
         let mut fits: Vec<TrackingFit> = self.tracked.iter().map(|t| TrackingFit { output: t.goal.output.clone(), ..Default::default() }).collect();
         let mut rows = vec![];
@@ -185,23 +179,8 @@ impl CyclingProblem {
                 }
                 states.push(out);
             }
-            if let Some(probe) = self.metabolics.as_ref().map(|r| &r.probe) {
-                let rates = point_rates(probe, model, &self.vars, &states, u);
-                let basal = probe.basal_rate(body_mass);
-                let mut sums = [basal, 0.0, 0.0, 0.0, 0.0];
-                for r in &rates {
-                    let v = [r.total, r.activation, r.maintenance, r.shortening, r.work];
-                    for (acc, x) in sums.iter_mut().zip(v) {
-                        *acc += x;
-                    }
-                }
-                row.extend([sums[0], sums[0] / body_mass]);
-                row.extend(rates.iter().map(|r| r.total));
-                metabolic.push(sums);
-                metabolic_muscles.push(rates.iter().map(|r| r.total).collect());
-                if let Some(e) = &exact {
-                    exact_total.push(basal + point_rates(e, model, &self.vars, &states, u).iter().map(|r| r.total).sum::<f64>());
-                }
+            if let Some(m) = &mut metabolic {
+                row.extend(m.push(model, &self.vars, &states, u));
             }
             rows.push(row);
         }
@@ -220,34 +199,7 @@ impl CyclingProblem {
                 ));
             }
         }
-        let metabolics = self.metabolics.as_ref().map(|resolved| {
-            let probe = &resolved.probe;
-            let mean = |f: &dyn Fn(usize) -> f64| scheme.time_average(&(0..metabolic.len()).map(f).collect::<Vec<f64>>());
-            let total = mean(&|k| metabolic[k][0]);
-            let exact_average_total_w = exact.as_ref().map(|_| scheme.time_average(&exact_total));
-            MetabolicsSummary {
-                probe: probe.name.clone(),
-                model: model_name(&probe.model).into(),
-                parameters: resolved.parameters.clone(),
-                average_total_w: total,
-                average_total_w_per_kg: total / body_mass,
-                basal_w: probe.basal_rate(body_mass),
-                body_mass_kg: body_mass,
-                average_activation_w: mean(&|k| metabolic[k][1]),
-                average_maintenance_w: mean(&|k| metabolic[k][2]),
-                average_shortening_w: mean(&|k| metabolic[k][3]),
-                average_work_w: mean(&|k| metabolic[k][4]),
-                gross_efficiency: average_power_w / total,
-                exact_average_total_w,
-                smoothing_relative_difference: exact_average_total_w.map(|e| (total - e) / e),
-                muscles: probe
-                    .muscles
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| (model.muscles[p.muscle].name.clone(), mean(&|k| metabolic_muscles[k][i])))
-                    .collect(),
-            }
-        });
+        let metabolics = metabolic.map(|m| m.summary(model, scheme, Some(average_power_w)));
         let duration = match (traj.time.first(), traj.time.last()) {
             (Some(a), Some(b)) => b - a,
             _ => 0.0,

@@ -16,6 +16,7 @@ pub mod outputs;
 
 use crate::cycling::{apply_bounds, apply_defect_scale, BoundSpec, DefectScale};
 use crate::formulation::{self, ImplicitOptions, TaskActuator, VariableLayout};
+use crate::goals::metabolics::{MetabolicGoal, MetabolicsSpec, ResolvedMetabolics};
 use crate::inverse::prescribed::PrescribedMotion;
 use crate::source::LoadedModel;
 use blocks::{ComVelocityBlock, ContactTrackingBlock, Projection, SquaredDeviation};
@@ -109,6 +110,22 @@ pub struct ContactTracking {
     pub groups: Vec<ContactGroup>,
 }
 
+/// `[task.metabolic]` of a gait task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GaitMetabolic {
+    pub weight: f64,
+    /// Divided by the distance travelled: `weight / speed` times the time average (needs
+    /// `task.average_speed_m_s`, as the effort's).
+    pub divide_by_displacement: bool,
+}
+
+impl Default for GaitMetabolic {
+    fn default() -> Self {
+        GaitMetabolic { weight: 1.0, divide_by_displacement: false }
+    }
+}
+
 fn one() -> f64 {
     1.0
 }
@@ -168,6 +185,12 @@ pub struct GaitTask {
     /// per distance: the joint-acceleration term of Falisse et al. 2019's and Chen et al.'s gait
     /// costs, which keeps a torque-driven gait from exploiting jerky motion.
     pub acceleration_effort: Option<GaitEffort>,
+    /// `[task.metabolics]`: report a metabolic energy model's rate per point and its averages,
+    /// with the cost of transport (as for cycling).
+    pub metabolics: Option<MetabolicsSpec>,
+    /// `[task.metabolic]`: minimise the smoothed Bhargava 2004 rate (W/kg), optionally per
+    /// distance (J/(kg m)), the metabolic term of Falisse et al.'s and Chen et al.'s gait costs.
+    pub metabolic: Option<GaitMetabolic>,
     pub state_tracking: Option<StateTracking>,
     pub contact_tracking: Option<ContactTracking>,
     pub bounds: Vec<BoundSpec>,
@@ -188,6 +211,8 @@ impl Default for GaitTask {
             average_speed_m_s: None,
             effort: GaitEffort::default(),
             acceleration_effort: None,
+            metabolics: None,
+            metabolic: None,
             state_tracking: None,
             contact_tracking: None,
             bounds: vec![],
@@ -231,6 +256,12 @@ impl GaitTask {
             }
             if e.divide_by_displacement && self.average_speed_m_s == Some(0.0) {
                 return Err(format!("{key}.divide_by_displacement with task.average_speed_m_s = 0: no distance to divide by"));
+            }
+        }
+        if let Some(m) = &self.metabolic {
+            check_range("task.metabolic.weight", m.weight, 0.0, 1e6)?;
+            if m.divide_by_displacement && !matches!(self.average_speed_m_s, Some(v) if v != 0.0) {
+                return Err("task.metabolic.divide_by_displacement needs a nonzero task.average_speed_m_s (the distance is speed times duration)".into());
             }
         }
         if let Some(s) = &self.state_tracking {
@@ -294,6 +325,8 @@ pub struct GaitProblem {
     pub forward: usize,
     /// Names of the symmetry (or periodicity) endpoint rows.
     pub symmetry_rows: Vec<String>,
+    /// The probe `[task.metabolics]` resolved to.
+    pub metabolics: Option<ResolvedMetabolics>,
     pub warnings: Vec<String>,
 }
 
@@ -387,7 +420,7 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
     if rider.is_some() || model.crank.is_some() {
         return Err("the gait task takes an OpenSim model with foot contact (model.kind = \"osim\"), not a rider on a crank".into());
     }
-    let warnings: Vec<String> = match &osim {
+    let mut warnings: Vec<String> = match &osim {
         Some(o) => o.report.unsupported.iter().map(|n| format!("unsupported: {n}")).chain(o.report.warnings.iter().map(|n| n.to_string())).collect(),
         None => vec![],
     };
@@ -395,6 +428,7 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
     let forward = model.multibody.coordinate_index(&task.forward_coordinate).ok_or_else(|| {
         format!("task.forward_coordinate: the model has no coordinate '{}'", task.forward_coordinate)
     })?;
+    let metabolics = MetabolicsSpec::resolve_task(task.metabolics.as_ref(), &model, &mut warnings)?;
     let model = Arc::new(model);
     let feet = feet(&model);
     let t0 = task.initial_time;
@@ -417,6 +451,15 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
         let unlocked = model.multibody.coordinates.iter().zip(&vars.qdd).filter(|(c, _)| !c.locked);
         let accelerations: Vec<(String, usize)> = unlocked.map(|(c, &u)| (c.name.clone(), u)).collect();
         add_effort(&mut problem, "accelerations", e, task.average_speed_m_s, &accelerations);
+    }
+    if let Some(m) = &task.metabolic {
+        use crate::goals::effort::EffortIntegral;
+        let (weight, integral) = match (m.divide_by_displacement, task.average_speed_m_s) {
+            (true, Some(v)) => (m.weight / v.abs(), EffortIntegral::Mean),
+            _ => (m.weight, EffortIntegral::Scheme),
+        };
+        let mass = crate::goals::metabolics::body_mass(&model, None);
+        warnings.extend(MetabolicGoal { weight, integral }.add_to(&mut problem, &model, &vars, mass)?);
     }
 
     // Symmetry (half stride) or periodicity (full stride) of every state but the forward
@@ -573,7 +616,7 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
         }
     }
 
-    let mut gp = GaitProblem { model, osim, vars, problem, guess: Trajectory::default(), task: task.clone(), actuators, feet, forward, symmetry_rows, warnings };
+    let mut gp = GaitProblem { model, osim, vars, problem, guess: Trajectory::default(), task: task.clone(), actuators, feet, forward, symmetry_rows, metabolics, warnings };
     gp.guess = match task.guess.kind {
         GaitGuessKind::Reference => reference_guess(&gp, reference_motion.as_deref().ok_or("internal: a reference guess without a reference")?),
         GaitGuessKind::File => {

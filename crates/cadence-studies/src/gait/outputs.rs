@@ -5,6 +5,7 @@
 
 use super::blocks::{body_weight, center_of_mass, foot_force};
 use super::{mirror_name, GaitProblem, Stride};
+use crate::goals::metabolics::{body_mass, muscle_output, MetabolicSeries, MetabolicsSummary};
 use cadence_ocp::Trajectory;
 use serde::Serialize;
 
@@ -36,6 +37,10 @@ pub struct GaitNumbers {
     /// (from the other foot's strike to its own, strike = vertical force rising through 5 %
     /// body weight), and `(right - left) / mean` of each; `None` without a strike of each foot.
     pub steps: Option<Steps>,
+    /// With `[task.metabolics]`: the rate's averages over the motion (the scheme's quadrature).
+    pub metabolics: Option<MetabolicsSummary>,
+    /// Mean metabolic rate per kg over the centre of mass's average speed: J/(kg m).
+    pub cost_of_transport_j_per_kg_m: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -102,8 +107,9 @@ impl GaitProblem {
         out
     }
 
-    /// Outputs at the points of `traj` for which `keep(index)` holds (the mesh points).
-    pub fn outputs(&self, traj: &Trajectory, keep: impl Fn(usize) -> bool) -> GaitOutputs {
+    /// Outputs at the points of `traj` for which `keep(index)` holds (the mesh points); averages
+    /// over every point with `scheme`'s quadrature.
+    pub fn outputs(&self, traj: &Trajectory, scheme: cadence_ocp::Scheme, keep: impl Fn(usize) -> bool) -> GaitOutputs {
         let model = &self.model;
         let mb = &model.multibody;
         let nq = mb.nq();
@@ -113,13 +119,23 @@ impl GaitProblem {
         }
         labels.extend(["com_x".to_string(), "com_velocity_x".to_string()]);
         labels.extend(mb.coordinates.iter().map(|c| format!("{}_moment", c.name)));
+        let mut metabolic = self.metabolics.as_ref().map(|r| MetabolicSeries::new(r, body_mass(model, None)));
+        if let Some(m) = &metabolic {
+            labels.extend(m.labels(model));
+        }
         let t0 = self.task.initial_time;
         let mut rows = vec![];
         for (p, (x, u)) in traj.states.iter().zip(&traj.controls).enumerate() {
+            let (q, qd) = self.q_qd(x);
+            // Every point's metabolic rate (for the averages); the rows only at kept points.
+            let metabolic_row = metabolic.as_mut().map(|m| {
+                let kin = mb.kinematics(&q, &qd, &vec![0.0; nq]);
+                let states: Vec<_> = model.muscles.iter().enumerate().map(|(i, muscle)| muscle_output(model, &self.vars, i, x, u, &muscle.path.at(mb, &kin, &q), &qd)).collect();
+                m.push(model, &self.vars, &states, u)
+            });
             if !keep(p) {
                 continue;
             }
-            let (q, qd) = self.q_qd(x);
             let qdd: Vec<f64> = self.vars.qdd.iter().map(|&i| u[i]).collect();
             let kin = mb.kinematics(&q, &qd, &qdd);
             let mut row = vec![traj.time[p] + t0];
@@ -136,11 +152,14 @@ impl GaitProblem {
                 tau[c] -= passive[c];
             }
             row.extend(tau);
+            row.extend(metabolic_row.unwrap_or_default());
             rows.push(row);
         }
         let full_stride = self.full_stride(traj);
         let full_stride_grf: Vec<Vec<f64>> = full_stride.states.iter().map(|x| self.grf_at(x)).collect();
-        let numbers = self.numbers(traj, &full_stride, &full_stride_grf);
+        let mut numbers = self.numbers(traj, &full_stride, &full_stride_grf);
+        numbers.metabolics = metabolic.map(|m| m.summary(model, scheme, None));
+        numbers.cost_of_transport_j_per_kg_m = numbers.metabolics.as_ref().map(|m| m.average_total_w_per_kg / numbers.average_speed_m_s);
         GaitOutputs { labels, rows, numbers, full_stride, full_stride_grf }
     }
 
@@ -203,6 +222,8 @@ impl GaitProblem {
             worst_symmetry_row: worst_row,
             feet,
             steps: self.steps(full, full_grf, bw),
+            metabolics: None,
+            cost_of_transport_j_per_kg_m: None,
         }
     }
 

@@ -75,6 +75,15 @@ pub struct ResolvedMetabolics {
 }
 
 impl MetabolicsSpec {
+    /// A task's optional `[task.metabolics]` resolved on `model`, its warnings added to
+    /// `warnings`.
+    pub fn resolve_task(spec: Option<&MetabolicsSpec>, model: &Model, warnings: &mut Vec<String>) -> Result<Option<ResolvedMetabolics>, String> {
+        let Some(spec) = spec else { return Ok(None) };
+        let r = spec.resolve(model)?;
+        warnings.extend(r.warnings.iter().cloned());
+        Ok(Some(r))
+    }
+
     /// The probe this spec names on `model`, where its parameters came from, and the warnings
     /// (muscles given the default slow-twitch fraction).
     pub fn resolve(&self, model: &Model) -> Result<ResolvedMetabolics, String> {
@@ -224,14 +233,90 @@ pub struct MetabolicsSummary {
     pub average_maintenance_w: f64,
     pub average_shortening_w: f64,
     pub average_work_w: f64,
-    /// Mean crank power / mean total metabolic rate.
-    pub gross_efficiency: f64,
+    /// Mean crank power / mean total metabolic rate (cycling).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gross_efficiency: Option<f64>,
     /// For the smoothed Bhargava model: the mean total rate of its exact form (no smoothing) on
     /// the same trajectory, and the relative difference `(smoothed - exact) / exact`.
     pub exact_average_total_w: Option<f64>,
     pub smoothing_relative_difference: Option<f64>,
     /// Mean rate of each muscle (W).
     pub muscles: std::collections::BTreeMap<String, f64>,
+}
+
+/// A probe's rates point by point over a trajectory: the outputs.csv columns, and the averages
+/// summary.json gives.
+pub(crate) struct MetabolicSeries<'a> {
+    resolved: &'a ResolvedMetabolics,
+    /// The smoothed model's exact form, for the difference the smoothing makes.
+    exact: Option<Metabolics>,
+    body_mass: f64,
+    /// Per point: the total (basal rate included) and the four parts summed over the muscles.
+    sums: Vec<[f64; 5]>,
+    muscles: Vec<Vec<f64>>,
+    exact_totals: Vec<f64>,
+}
+
+impl<'a> MetabolicSeries<'a> {
+    pub fn new(resolved: &'a ResolvedMetabolics, body_mass: f64) -> Self {
+        MetabolicSeries { resolved, exact: exact_form(&resolved.probe), body_mass, sums: vec![], muscles: vec![], exact_totals: vec![] }
+    }
+
+    /// The outputs.csv columns [`MetabolicSeries::push`] returns values for.
+    pub fn labels(&self, model: &Model) -> Vec<String> {
+        let mut l = vec!["metabolic_rate_W".to_string(), "metabolic_rate_W_per_kg".to_string()];
+        l.extend(self.resolved.probe.muscles.iter().map(|p| format!("{}_metabolic_rate_W", model.muscles[p.muscle].name)));
+        l
+    }
+
+    /// Add one point (every muscle's state, model order, and the controls); returns its
+    /// outputs.csv values.
+    pub fn push(&mut self, model: &Model, vars: &VariableLayout, states: &[MuscleOutput<f64>], u: &[f64]) -> Vec<f64> {
+        let probe = &self.resolved.probe;
+        let rates = point_rates(probe, model, vars, states, u);
+        let basal = probe.basal_rate(self.body_mass);
+        let mut sums = [basal, 0.0, 0.0, 0.0, 0.0];
+        for r in &rates {
+            for (acc, x) in sums.iter_mut().zip([r.total, r.activation, r.maintenance, r.shortening, r.work]) {
+                *acc += x;
+            }
+        }
+        let mut row = vec![sums[0], sums[0] / self.body_mass];
+        row.extend(rates.iter().map(|r| r.total));
+        self.sums.push(sums);
+        self.muscles.push(rates.iter().map(|r| r.total).collect());
+        if let Some(e) = &self.exact {
+            self.exact_totals.push(basal + point_rates(e, model, vars, states, u).iter().map(|r| r.total).sum::<f64>());
+        }
+        row
+    }
+
+    /// Time averages over the points pushed (every point of the trajectory, in order) with
+    /// `scheme`'s quadrature; `power_w`, the mean mechanical power a cycling task delivers, gives
+    /// the gross efficiency.
+    pub fn summary(&self, model: &Model, scheme: cadence_ocp::Scheme, power_w: Option<f64>) -> MetabolicsSummary {
+        let probe = &self.resolved.probe;
+        let mean = |f: &dyn Fn(usize) -> f64| scheme.time_average(&(0..self.sums.len()).map(f).collect::<Vec<f64>>());
+        let total = mean(&|k| self.sums[k][0]);
+        let exact_average_total_w = self.exact.as_ref().map(|_| scheme.time_average(&self.exact_totals));
+        MetabolicsSummary {
+            probe: probe.name.clone(),
+            model: model_name(&probe.model).into(),
+            parameters: self.resolved.parameters.clone(),
+            average_total_w: total,
+            average_total_w_per_kg: total / self.body_mass,
+            basal_w: probe.basal_rate(self.body_mass),
+            body_mass_kg: self.body_mass,
+            average_activation_w: mean(&|k| self.sums[k][1]),
+            average_maintenance_w: mean(&|k| self.sums[k][2]),
+            average_shortening_w: mean(&|k| self.sums[k][3]),
+            average_work_w: mean(&|k| self.sums[k][4]),
+            gross_efficiency: power_w.map(|p| p / total),
+            exact_average_total_w,
+            smoothing_relative_difference: exact_average_total_w.map(|e| (total - e) / e),
+            muscles: probe.muscles.iter().enumerate().map(|(i, p)| (model.muscles[p.muscle].name.clone(), mean(&|k| self.muscles[k][i]))).collect(),
+        }
+    }
 }
 
 /// The exact form of a smoothed model (`None` for a model without smoothing).

@@ -466,6 +466,6 @@ pub fn run_gait(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<Gait
     let build_time_s = t0.elapsed().as_secs_f64();
     announce(study, &problem.model, describe_gait(&problem), &tr, None, build_time_s, &s.solver, problem.warnings.clone(), observer);
     let solved = solve_schedule(study, &problem.problem, &problem.guess, tr, &s.solver, None, observer)?;
-    let outputs = problem.outputs(&solved.solution.trajectory, |p| solved.transcription.is_mesh_point(p));
+    let outputs = problem.outputs(&solved.solution.trajectory, s.mesh.scheme, |p| solved.transcription.is_mesh_point(p));
     Ok(GaitRunResult { problem, solution: solved.solution, outputs, log: solved.log, stages: solved.stages, build_time_s, overlay })
 }
