@@ -115,6 +115,9 @@ pub fn solve(nlp: &dyn Nlp, options: &SolverOptions, on_iteration: &mut dyn FnMu
     };
     let ev = Evaluator::new(nlp, &info);
     let mut warnings = Vec::new();
+    if options.feral_refine && options.backend != Backend::Pounce {
+        warnings.push("feral_refine applies to pounce only; this backend does not read it".into());
+    }
     // ripopt enforces the wall-time limit itself (also inside restoration); IPOPT 3.11 only
     // knows CPU time, so for IPOPT the limit is checked in the iteration callback.
     let deadline = match options.backend {

@@ -90,6 +90,11 @@ pub struct SolverOptions {
     pub linear_solver: LinearSolver,
     /// IPOPT only: its `linear_solver` option (Debian's build has "mumps").
     pub ipopt_linear_solver: String,
+    /// pounce only: iterative refinement inside every back-solve of its sparse LDLᵀ (feral's
+    /// `feral_refine`). Off by default: pounce refines the unreduced Newton system itself, as
+    /// IPOPT does, and the nested loop cost a third of each iteration on the gait predictions
+    /// (docs/gait.md).
+    pub feral_refine: bool,
 }
 
 impl Default for SolverOptions {
@@ -113,6 +118,7 @@ impl Default for SolverOptions {
             print_level: 0,
             linear_solver: LinearSolver::Direct,
             ipopt_linear_solver: "mumps".to_string(),
+            feral_refine: false,
         }
     }
 }

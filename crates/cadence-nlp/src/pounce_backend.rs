@@ -231,7 +231,9 @@ pub(crate) fn run(ev: &Evaluator, options: &SolverOptions, monitor: &mut Monitor
     if let Err(e) = app.initialize() {
         return failed(Status::Other(format!("{NAME} could not start: {e:?}")));
     }
-    for (name, value) in ipopt_options(options, warm, NAME, warnings) {
+    let mut list = ipopt_options(options, warm, NAME, warnings);
+    list.push(("feral_refine", Value::Str(if options.feral_refine { "yes" } else { "no" })));
+    for (name, value) in list {
         if let Err(why) = set_option(&mut app, name, &value) {
             return failed(Status::InvalidOption(why));
         }
