@@ -175,8 +175,8 @@ fn metabolic_goal_is_the_reported_rate_per_distance() {
     let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
     let dir = std::env::temp_dir().join(format!("cadence-gait2d-metabolic-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    for name in ["prediction.toml", "prediction-torque.toml"] {
-        let text = std::fs::read_to_string(example(name)).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
+    for name in ["prediction.toml", "prediction-torque.toml", "prediction-metabolic.toml"] {
+        let text = std::fs::read_to_string(example(name)).unwrap().replace("out/tracking/", &format!("{}/", fixture.display())).replace("out/prediction/", &format!("{}/", fixture.display()));
         std::fs::write(dir.join(name), text).unwrap();
     }
     let mut loaded = study::load(&dir.join("prediction.toml"), Some(&d)).unwrap();
@@ -196,6 +196,13 @@ fn metabolic_goal_is_the_reported_rate_per_distance() {
     assert!((goal - 2.0 / 1.2 * m.average_total_w_per_kg).abs() < 1e-9 * goal, "{goal} vs {}", 2.0 / 1.2 * m.average_total_w_per_kg);
     assert_eq!(out.numbers.cost_of_transport_j_per_kg_m, Some(m.average_total_w_per_kg / out.numbers.average_speed_m_s));
     assert!(out.labels.iter().any(|l| l == "soleus_r_metabolic_rate_W"));
+
+    // The shipped example with both builds: the goal's terms and the reported Umberger rate.
+    let shipped = study::load(&dir.join("prediction-metabolic.toml"), Some(&d)).unwrap();
+    let study::Task::Gait(task) = &shipped.study.task else { unreachable!("a gait study") };
+    let gp = cadence_studies::gait::build(cadence_studies::source::load(&shipped.study.model).unwrap(), task).unwrap();
+    assert!(gp.problem.costs.iter().filter(|c| c.term.name.starts_with("metabolic ")).count() == 18);
+    assert_eq!(gp.metabolics.as_ref().map(|m| m.probe.name.as_str()), Some("umberger2010"));
 
     let mut torque = study::load(&dir.join("prediction-torque.toml"), Some(&d)).unwrap();
     let t = gait(&mut torque);
