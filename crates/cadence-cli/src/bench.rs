@@ -360,14 +360,22 @@ pub fn bench_study(path: &Path, data: Option<&Path>, nodes: &[usize], json: bool
         if l.study.mesh.warm_start_nodes.is_some_and(|w| w >= n) {
             l.study.mesh.warm_start_nodes = None;
         }
-        let r = match cadence_studies::study::run::run(&l, &mut cadence_studies::study::run::Quiet) {
+        // Every task kind's runner; the bench reads only the solve's size, stages and status.
+        use cadence_studies::study::{run as runner, Task};
+        let quiet = &mut runner::Quiet;
+        let solved = match &l.study.task {
+            Task::Cycling(_) => runner::run(&l, quiet).map(|r| (r.solution, r.stages)),
+            Task::Inverse(_) => runner::run_inverse(&l, quiet).map(|r| (r.solution, r.stages)),
+            Task::Gait(_) => runner::run_gait(&l, quiet).map(|r| (r.solution, r.stages)),
+        };
+        let (solution, stages) = match solved {
             Ok(r) => r,
             Err(e) => {
                 eprintln!("error: {e}");
                 return ExitCode::from(run::EXIT_BAD_INPUT);
             }
         };
-        let row = Row { nodes: n, variables: r.solution.size.variables, stages: r.stages.clone(), success: r.solution.status.is_success() };
+        let row = Row { nodes: n, variables: solution.size.variables, stages, success: solution.status.is_success() };
         if !json {
             for st in &row.stages {
                 let t = &st.timing;

@@ -65,6 +65,7 @@ Commands:
           Run a study file's solver schedule at each mesh size of --nodes (default:
           the study's) and print, per stage, iterations, time, the split between
           evaluation (Hessian, Jacobian) and the solver, and the time per iteration.
+          Any task kind: cycling, inverse or gait.
   bench model <file.osim> [--repeat K]
           Time loading an OpenSim model (best and median of K runs, default 20).
   bench   Solve the built-in demo (the settings of examples/cycling.toml) at --nodes

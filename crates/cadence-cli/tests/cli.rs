@@ -646,3 +646,24 @@ fn bench_study_reports_every_stage_at_every_mesh_size() {
     let out = cadence(&["bench", "study", study.to_str().unwrap(), "--nodes", "2"]);
     assert_eq!(out.code, 2, "{}", out.stderr);
 }
+
+/// `cadence bench study` runs gait (and inverse) studies too, through their own runners: Moco's
+/// 2-D walking tracking at 13 nodes converges and reports its stage.
+#[test]
+fn bench_study_runs_a_gait_study() {
+    let repo = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let data = repo.join("../shared/data/moco-examples/example2DWalking");
+    if !data.join("2D_gait.osim").is_file() {
+        println!("skipped: {} is missing", data.display());
+        return;
+    }
+    let study = repo.join("examples/gait2d/tracking.toml");
+    let out = cadence(&["bench", "study", study.to_str().unwrap(), "--data", data.to_str().unwrap(), "--nodes", "13", "--json"]);
+    assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
+    let rows: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    let r = &rows.as_array().unwrap()[0];
+    assert_eq!((r["nodes"].as_u64(), r["success"].as_bool()), (Some(13), Some(true)), "{r}");
+    let st = &r["stages"][0];
+    assert!(st["iterations"].as_u64().unwrap() > 0 && st["status"] == "Optimal", "{st}");
+    assert!(st["timing"]["hessian_s"].as_f64().unwrap() > 0.0, "{st}");
+}
