@@ -121,11 +121,12 @@ fn moco_2d_walking_tracking_then_prediction() {
 }
 
 /// The torque-driven skeletal variant (prediction-torque.toml: muscles removed, torque actuators
-/// with 35 ms activation, passive joint torques, accelerations in the cost) predicts the gait
+/// with 35 ms activation, passive joint torques, accelerations and passive torques in the cost) predicts the gait
 /// from Moco's tracking solution (the fixture's kinematics; the torque activations, absent there,
 /// start at 0): it converges at the target speed, symmetric, and the joint moments the outputs
 /// report (inverse dynamics less the passive and contact forces) are the actuators' torques,
-/// 150 N m times their activations, at every point.
+/// 150 N m times their activations, at every point; the passive-torque term is its definition
+/// evaluated on the solution.
 #[test]
 fn torque_driven_prediction_from_mocos_tracking_solution() {
     let Some(d) = data() else { return };
@@ -159,6 +160,23 @@ fn torque_driven_prediction_from_mocos_tracking_solution() {
         }
     }
     assert_eq!(checked, 6 * r.outputs.rows.len());
+    // The passive-torque term: weight / speed times the time average of the summed squared
+    // passive torques, each evaluated from its expression at the solution's points.
+    let traj = &sol.trajectory;
+    let mut squares = vec![0.0; traj.time.len()];
+    let mut elements = 0;
+    for f in &gp.model.forces {
+        let cadence_model::force::ForceElement::ExpressionBasedCoordinateForce(e) = f else { continue };
+        elements += 1;
+        for (p, x) in traj.states.iter().enumerate() {
+            squares[p] += e.expression.eval(&[x[gp.vars.q[e.coordinate]], x[gp.vars.qd[e.coordinate]]]).powi(2);
+        }
+    }
+    let expected = 0.01 / 1.2 * cadence_ocp::Scheme::HermiteSimpson.time_average(&squares);
+    let term = term_sum(&r, "passive_torque ");
+    println!("passive torque term {term:.9} against {expected:.9} from {elements} elements");
+    assert_eq!(elements, 6);
+    assert!((term - expected).abs() < 1e-9 * expected.max(1e-12), "{term} vs {expected}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

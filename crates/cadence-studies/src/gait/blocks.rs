@@ -1,6 +1,7 @@
 //! The gait task's blocks: the centre of mass's forward velocity (the average-speed constraint),
-//! a foot's contact force against a reference (Moco's MocoContactTrackingGoal), and squared
-//! deviations of variables from a reference (MocoStateTrackingGoal).
+//! a foot's contact force against a reference (Moco's MocoContactTrackingGoal), squared
+//! deviations of variables from a reference (MocoStateTrackingGoal), and the magnitude of a
+//! passive joint torque (the passive-torque term of Chen et al.'s gait cost).
 
 use cadence_model::ad::VectorFn;
 use cadence_model::force::ForceElement;
@@ -146,5 +147,42 @@ impl VectorFn for SquaredDeviation {
             s += d * d * w;
         }
         out[0] = s;
+    }
+}
+
+/// `|T|^exponent` of one single-coordinate passive force element (an ExpressionBasedCoordinateForce
+/// or a CoordinateLimitForce) at its coordinate's `q, qdot` (the block's two inputs).
+pub struct PassiveTorqueBlock {
+    pub model: Arc<Model>,
+    pub element: usize,
+    pub exponent: f64,
+}
+
+impl PassiveTorqueBlock {
+    /// The coordinate element `k` of `model` acts on, for an element this block takes.
+    pub fn coordinate(model: &Model, k: usize) -> Option<usize> {
+        match &model.forces[k] {
+            ForceElement::ExpressionBasedCoordinateForce(f) => Some(f.coordinate),
+            ForceElement::CoordinateLimitForce(l) => Some(l.coordinate),
+            _ => None,
+        }
+    }
+}
+
+impl VectorFn for PassiveTorqueBlock {
+    fn n_in(&self) -> usize {
+        2
+    }
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+        let torque = match &self.model.forces[self.element] {
+            ForceElement::ExpressionBasedCoordinateForce(f) => f.expression.eval(&[x[0], x[1]]),
+            ForceElement::CoordinateLimitForce(l) => l.force(x[0], x[1]),
+            _ => T::zero(),
+        };
+        // |T|^p as (T^2)^(p/2): smooth at T = 0 for p >= 2.
+        out[0] = (torque * torque).powf(0.5 * self.exponent);
     }
 }

@@ -19,7 +19,7 @@ use crate::formulation::{self, ImplicitOptions, TaskActuator, VariableLayout};
 use crate::goals::metabolics::{MetabolicGoal, MetabolicsSpec, ResolvedMetabolics};
 use crate::inverse::prescribed::PrescribedMotion;
 use crate::source::LoadedModel;
-use blocks::{ComVelocityBlock, ContactTrackingBlock, Projection, SquaredDeviation};
+use blocks::{ComVelocityBlock, ContactTrackingBlock, PassiveTorqueBlock, Projection, SquaredDeviation};
 use cadence_model::function::CubicSpline;
 use cadence_model::force::ForceElement;
 use cadence_model::model::Model;
@@ -185,6 +185,10 @@ pub struct GaitTask {
     /// per distance: the joint-acceleration term of Falisse et al. 2019's and Chen et al.'s gait
     /// costs, which keeps a torque-driven gait from exploiting jerky motion.
     pub acceleration_effort: Option<GaitEffort>,
+    /// `[task.passive_torque_effort]`: the same form over the model's passive joint torques
+    /// (every ExpressionBasedCoordinateForce and CoordinateLimitForce), `weight * integral sum
+    /// |T|^exponent dt`: the passive-torque term of Chen et al.'s and Falisse et al.'s costs.
+    pub passive_torque_effort: Option<GaitEffort>,
     /// `[task.metabolics]`: report a metabolic energy model's rate per point and its averages,
     /// with the cost of transport (as for cycling).
     pub metabolics: Option<MetabolicsSpec>,
@@ -211,6 +215,7 @@ impl Default for GaitTask {
             average_speed_m_s: None,
             effort: GaitEffort::default(),
             acceleration_effort: None,
+            passive_torque_effort: None,
             metabolics: None,
             metabolic: None,
             state_tracking: None,
@@ -247,7 +252,7 @@ impl GaitTask {
         if let Some(v) = self.average_speed_m_s {
             check_range("task.average_speed_m_s", v, -20.0, 20.0)?;
         }
-        for (key, e) in [("task.effort", Some(&self.effort)), ("task.acceleration_effort", self.acceleration_effort.as_ref())] {
+        for (key, e) in [("task.effort", Some(&self.effort)), ("task.acceleration_effort", self.acceleration_effort.as_ref()), ("task.passive_torque_effort", self.passive_torque_effort.as_ref())] {
             let Some(e) = e else { continue };
             check_range(&format!("{key}.weight"), e.weight, 0.0, 1e6)?;
             check_range(&format!("{key}.exponent"), e.exponent, 2.0, 10.0)?;
@@ -389,16 +394,22 @@ fn feet(model: &Model) -> Vec<Foot> {
     feet
 }
 
+/// A cost's weight and form: `weight / speed` times the time average per distance (the speed
+/// validated to be there), else `weight` times the integral.
+fn weight_and_kind(e: &GaitEffort, speed: Option<f64>) -> (f64, CostKind) {
+    match (e.divide_by_displacement, speed) {
+        (true, Some(v)) => (e.weight / v.abs(), CostKind::Mean),
+        _ => (e.weight, CostKind::Integral),
+    }
+}
+
 /// `e.weight * integral sum |u|^exponent dt` over `controls` (name, control index), per distance
 /// with `divide_by_displacement` (validated to come with a speed).
 fn add_effort(problem: &mut Problem, label: &str, e: &GaitEffort, speed: Option<f64>, controls: &[(String, usize)]) {
     if e.weight == 0.0 {
         return;
     }
-    let (weight, kind) = match (e.divide_by_displacement, speed) {
-        (true, Some(v)) => (e.weight / v.abs(), CostKind::Mean),
-        _ => (e.weight, CostKind::Integral),
-    };
+    let (weight, kind) = weight_and_kind(e, speed);
     let block = Arc::new(PowerSum { n: 1, exponent: e.exponent });
     for (name, c) in controls {
         problem.costs.push(Cost { term: Term::new(format!("{label} {name}"), block.clone(), vec![VarRef::Control(*c)]), weight, kind });
@@ -451,6 +462,20 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
         let unlocked = model.multibody.coordinates.iter().zip(&vars.qdd).filter(|(c, _)| !c.locked);
         let accelerations: Vec<(String, usize)> = unlocked.map(|(c, &u)| (c.name.clone(), u)).collect();
         add_effort(&mut problem, "accelerations", e, task.average_speed_m_s, &accelerations);
+    }
+    if let Some(e) = &task.passive_torque_effort {
+        let elements: Vec<(usize, usize)> = (0..model.forces.len()).filter_map(|k| PassiveTorqueBlock::coordinate(&model, k).map(|c| (k, c))).collect();
+        if elements.is_empty() {
+            return Err("task.passive_torque_effort: the model has no passive joint torque (ExpressionBasedCoordinateForce or CoordinateLimitForce)".into());
+        }
+        if e.weight > 0.0 {
+            let (weight, kind) = weight_and_kind(e, task.average_speed_m_s);
+            for (k, c) in elements {
+                let block = Arc::new(PassiveTorqueBlock { model: model.clone(), element: k, exponent: e.exponent });
+                let inputs = vec![VarRef::State(vars.q[c]), VarRef::State(vars.qd[c])];
+                problem.costs.push(Cost { term: Term::new(format!("passive_torque {}", model.forces[k].name()), block, inputs), weight, kind });
+            }
+        }
     }
     if let Some(m) = &task.metabolic {
         use crate::goals::effort::EffortIntegral;

@@ -446,6 +446,9 @@ pub fn describe_gait(p: &crate::gait::GaitProblem) -> String {
     if let Some(a) = &t.acceleration_effort {
         s.push_str(&format!(", accelerations {} x |qddot|^{}{}", a.weight, a.exponent, per(a)));
     }
+    if let Some(a) = &t.passive_torque_effort {
+        s.push_str(&format!(", passive torques {} x |T|^{}{}", a.weight, a.exponent, per(a)));
+    }
     s
 }
 

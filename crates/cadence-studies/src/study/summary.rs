@@ -14,13 +14,13 @@ use std::path::{Path, PathBuf};
 
 /// Objective terms grouped for display: every `effort <muscle>` term is summed into `effort`,
 /// every `tracking <output>` term into `tracking` (and `metabolic`, a gait's `accelerations`
-/// alike); other terms stay as they are. Order of first
+/// and `passive_torque` alike); other terms stay as they are. Order of first
 /// appearance, with the number of terms in each group.
 pub fn group_terms(terms: &[(String, f64)]) -> Vec<(String, f64, usize)> {
     let mut groups: Vec<(String, f64, usize)> = vec![];
     for (name, v) in terms {
         let group = match name.split_once(' ') {
-            Some((g @ ("effort" | "tracking" | "metabolic" | "accelerations"), _)) => g.to_string(),
+            Some((g @ ("effort" | "tracking" | "metabolic" | "accelerations" | "passive_torque"), _)) => g.to_string(),
             _ => name.clone(),
         };
         match groups.iter_mut().find(|g| g.0 == group) {
