@@ -36,7 +36,7 @@ pub fn values<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], out: &mut [f64]
 
 /// Dense Jacobian, row-major `m x n`, written to `jac`.
 pub fn jacobian<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], jac: &mut [f64]) {
-    if f.n_in() >= tape::TAPE_MIN_INPUTS {
+    if f.n_in() >= tape::TAPE_MIN_INPUTS && !tape::in_use() {
         tape::jacobian(f, x, p, jac)
     } else {
         jacobian_dual(f, x, p, jac)
@@ -62,7 +62,7 @@ pub fn jacobian_dual<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], jac: &mu
 /// Lower triangle (row >= col) of the Hessian of `sum_i w[i] f_i(x)`, packed row by row:
 /// entry (r, c) at `r * (r + 1) / 2 + c`.
 pub fn weighted_hessian<F: VectorFn + ?Sized>(f: &F, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
-    if f.n_in() >= tape::TAPE_MIN_INPUTS {
+    if f.n_in() >= tape::TAPE_MIN_INPUTS && !tape::in_use() {
         tape::weighted_hessian(f, x, p, w, hess)
     } else {
         weighted_hessian_hyperdual(f, x, p, w, hess)

@@ -38,6 +38,15 @@ struct Record {
 
 thread_local! {
     static TAPE: RefCell<Vec<Record>> = const { RefCell::new(Vec::new()) };
+    /// Set while a function is recorded and swept: a function that differentiates another one
+    /// inside its own evaluation must not reuse the tape (see [`in_use`]).
+    static IN_USE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// True while this thread's tape records or sweeps a function; [`crate::ad`] then takes the
+/// dual numbers for any function differentiated inside it.
+pub fn in_use() -> bool {
+    IN_USE.with(|u| u.get())
 }
 
 fn push(r: Record) -> u32 {
@@ -296,6 +305,16 @@ fn forward(tape: &[Record], n: usize, tangents: &mut Vec<f64>) {
 /// Record `f` at `x`, run the forward sweep, and hand the outputs, the tape and the sweeps'
 /// arrays (tangents filled) to `body`.
 fn recorded<F: VectorFn + ?Sized, R>(f: &F, x: &[f64], p: &[f64], body: impl FnOnce(&[Taped], &[Record], &mut Sweeps) -> R) -> R {
+    assert!(!in_use(), "cadence_ad::tape: a function differentiated inside a recording (use crate::ad, which falls back to dual numbers)");
+    /// Clears the flag however the recording ends (a panicking block included).
+    struct Release;
+    impl Drop for Release {
+        fn drop(&mut self) {
+            IN_USE.with(|u| u.set(false));
+        }
+    }
+    IN_USE.with(|u| u.set(true));
+    let _release = Release;
     let out = record(f, x, p);
     TAPE.with(|t| {
         SWEEPS.with(|s| {
@@ -411,6 +430,37 @@ mod tests {
             out[1] = (x[0] / x[2]).cos() * x[3].ln() - c / x[4] + (x[5] - x[6]).atan() * x[7] + x[8].atan2(c) + c.atan2(x[1]) - x[3].abs();
             out[2] = -x[0] * 2.0 + x[1] / 3.0 - (x[2] - 1.0) * (x[4] + 2.0) + x[8] * x[8] * x[8];
         }
+    }
+
+    /// A function that differentiates another one of many inputs inside its own evaluation (a
+    /// Newton solve in a block, say): the inner one takes the dual numbers and the outer
+    /// recording stays whole.
+    struct Nested;
+    impl VectorFn for Nested {
+        fn n_in(&self) -> usize {
+            9
+        }
+        fn n_out(&self) -> usize {
+            1
+        }
+        fn eval<T: Real>(&self, x: &[T], _p: &[f64], out: &mut [T]) {
+            let mut jac = vec![0.0; 3 * 9];
+            ad::jacobian(&Mixed, &[0.3, -0.4, 0.5, 1.7, -0.9, 0.35, -1.2, 0.8, 1.1], &[], &mut jac);
+            out[0] = x.iter().zip(&jac).fold(T::zero(), |s, (v, c)| s + *v * *v * *c) + (x[0] * x[8]).sin();
+        }
+    }
+
+    #[test]
+    fn a_recording_survives_a_differentiation_inside_it() {
+        let x = [0.1, 0.2, -0.3, 0.4, -0.5, 0.6, -0.7, 0.8, 0.9];
+        let n = x.len();
+        let (mut h_dual, mut h_tape) = (vec![0.0; n * (n + 1) / 2], vec![0.0; n * (n + 1) / 2]);
+        ad::weighted_hessian_hyperdual(&Nested, &x, &[], &[1.0], &mut h_dual);
+        ad::weighted_hessian(&Nested, &x, &[], &[1.0], &mut h_tape);
+        for (a, b) in h_dual.iter().zip(&h_tape) {
+            assert!((a - b).abs() <= 1e-13 * (1.0 + a.abs()), "{a} vs {b}");
+        }
+        assert!(!in_use());
     }
 
     /// The tape's Jacobian and Hessian equal the dual and hyper-dual ones to rounding.
