@@ -22,6 +22,25 @@ fn example(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/gait2d").join(name)
 }
 
+/// Moco's tracking solution under Cadence's names.
+fn fixture() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking")
+}
+
+/// Copies of the named examples in a fresh folder (`tag` and the process id) whose guesses name
+/// the fixture: the examples name `out/tracking/` and `out/prediction/`, which exist only after
+/// those runs.
+fn examples_guessing_the_fixture(tag: &str, names: &[&str]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("cadence-gait2d-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let to = format!("{}/", fixture().display());
+    for name in names {
+        let text = std::fs::read_to_string(example(name)).unwrap().replace("out/tracking/", &to).replace("out/prediction/", &to);
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    dir
+}
+
 fn gait(loaded: &mut study::LoadedStudy) -> &mut cadence_studies::gait::GaitTask {
     match &mut loaded.study.task {
         Task::Gait(t) => t,
@@ -42,7 +61,7 @@ fn term_sum(r: &run::GaitRunResult, prefix: &str) -> f64 {
 fn goals_match_moco_at_its_tracking_solution() {
     let Some(d) = data() else { return };
     let mut loaded = study::load(&example("tracking.toml"), Some(&d)).unwrap();
-    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
+    let fixture = fixture();
     let t = gait(&mut loaded);
     t.guess.kind = GaitGuessKind::File;
     t.guess.states = Some(fixture.join("states.sto"));
@@ -130,11 +149,7 @@ fn moco_2d_walking_tracking_then_prediction() {
 #[test]
 fn torque_driven_prediction_from_mocos_tracking_solution() {
     let Some(d) = data() else { return };
-    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
-    let dir = std::env::temp_dir().join(format!("cadence-gait2d-torque-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let text = std::fs::read_to_string(example("prediction-torque.toml")).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
-    std::fs::write(dir.join("prediction-torque.toml"), text).unwrap();
+    let dir = examples_guessing_the_fixture("torque", &["prediction-torque.toml"]);
     let loaded = study::load(&dir.join("prediction-torque.toml"), Some(&d)).unwrap();
     let r = run::run_gait(&loaded, &mut run::Quiet).unwrap();
     let (sol, g, gp) = (&r.solution, &r.outputs.numbers, &r.problem);
@@ -190,13 +205,7 @@ fn metabolic_goal_is_the_reported_rate_per_distance() {
     use cadence_ocp::{transcribe, Scheme};
     use cadence_studies::goals::metabolics::{MetabolicsKind, MetabolicsSpec};
     let Some(d) = data() else { return };
-    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
-    let dir = std::env::temp_dir().join(format!("cadence-gait2d-metabolic-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    for name in ["prediction.toml", "prediction-torque.toml", "prediction-metabolic.toml"] {
-        let text = std::fs::read_to_string(example(name)).unwrap().replace("out/tracking/", &format!("{}/", fixture.display())).replace("out/prediction/", &format!("{}/", fixture.display()));
-        std::fs::write(dir.join(name), text).unwrap();
-    }
+    let dir = examples_guessing_the_fixture("metabolic", &["prediction.toml", "prediction-torque.toml", "prediction-metabolic.toml"]);
     let mut loaded = study::load(&dir.join("prediction.toml"), Some(&d)).unwrap();
     let t = gait(&mut loaded);
     t.metabolic = Some(cadence_studies::gait::GaitMetabolic { weight: 2.0, divide_by_displacement: true });
@@ -245,15 +254,9 @@ fn gait_blocks_match_finite_differences() {
     use cadence_ocp::assembly::derivative_errors_with;
     use cadence_ocp::{transcribe, Scheme};
     let Some(d) = data() else { return };
-    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moco_gait2d_tracking");
-    // prediction.toml names the tracking run's files as its guess, which exist only after that
-    // run: read a copy that names the fixture. The third case is prediction-cuff.toml's problem.
-    let dir = std::env::temp_dir().join(format!("cadence-gait2d-derivatives-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let text = std::fs::read_to_string(example("prediction.toml")).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
-    std::fs::write(dir.join("prediction.toml"), text).unwrap();
-    let text = std::fs::read_to_string(example("prediction-torque.toml")).unwrap().replace("out/tracking/", &format!("{}/", fixture.display()));
-    std::fs::write(dir.join("prediction-torque.toml"), text).unwrap();
+    let fixture = fixture();
+    // The third case is prediction-cuff.toml's problem.
+    let dir = examples_guessing_the_fixture("derivatives", &["prediction.toml", "prediction-torque.toml"]);
     for (file, cuff) in [("tracking.toml", false), ("prediction.toml", false), ("prediction.toml", true), ("prediction-torque.toml", false)] {
         let path = if file == "tracking.toml" { example(file) } else { dir.join(file) };
         let mut loaded = study::load(&path, Some(&d)).unwrap();

@@ -126,18 +126,20 @@ impl GaitProblem {
         let t0 = self.task.initial_time;
         let mut rows = vec![];
         for (p, (x, u)) in traj.states.iter().zip(&traj.controls).enumerate() {
-            let (q, qd) = self.q_qd(x);
             // Every point's metabolic rate (for the averages); the rows only at kept points.
+            if !keep(p) && metabolic.is_none() {
+                continue;
+            }
+            let (q, qd) = self.q_qd(x);
+            let qdd: Vec<f64> = self.vars.qdd.iter().map(|&i| u[i]).collect();
+            let kin = mb.kinematics(&q, &qd, &qdd);
             let metabolic_row = metabolic.as_mut().map(|m| {
-                let kin = mb.kinematics(&q, &qd, &vec![0.0; nq]);
                 let states: Vec<_> = model.muscles.iter().enumerate().map(|(i, muscle)| muscle_output(model, &self.vars, i, x, u, &muscle.path.at(mb, &kin, &q), &qd)).collect();
                 m.push(model, &self.vars, &states, u)
             });
             if !keep(p) {
                 continue;
             }
-            let qdd: Vec<f64> = self.vars.qdd.iter().map(|&i| u[i]).collect();
-            let kin = mb.kinematics(&q, &qd, &qdd);
             let mut row = vec![traj.time[p] + t0];
             row.extend(self.grf(&kin));
             let (c, v) = center_of_mass(mb, &kin);
