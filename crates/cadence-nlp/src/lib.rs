@@ -53,6 +53,7 @@
 //! sequential MUMPS it uses is not thread-safe.
 
 mod eval;
+pub mod faer_ldlt;
 mod monitor;
 pub mod options;
 pub mod problem;
@@ -66,7 +67,7 @@ mod pounce_backend;
 
 use std::time::Instant;
 
-pub use options::{Backend, HessianMode, LinearSolver, MuStrategy, SolverOptions};
+pub use options::{Backend, HessianMode, LinearSolver, MuStrategy, PounceLinearSolver, SolverOptions};
 pub use problem::{EvalResult, Nlp, Sparsity};
 pub use solution::{EvalCounts, Iteration, Solution, Status, Timing};
 
@@ -117,6 +118,9 @@ pub fn solve(nlp: &dyn Nlp, options: &SolverOptions, on_iteration: &mut dyn FnMu
     let mut warnings = Vec::new();
     if options.feral_refine && options.backend != Backend::Pounce {
         warnings.push("feral_refine applies to pounce only; this backend does not read it".into());
+    }
+    if options.pounce_linear_solver != PounceLinearSolver::default() && options.backend != Backend::Pounce {
+        warnings.push("pounce_linear_solver applies to pounce only; this backend does not read it".into());
     }
     // ripopt enforces the wall-time limit itself (also inside restoration); IPOPT 3.11 only
     // knows CPU time, so for IPOPT the limit is checked in the iteration callback.

@@ -40,6 +40,17 @@ pub enum MuStrategy {
     Adaptive,
 }
 
+/// The sparse LDLᵀ pounce factors its KKT systems with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PounceLinearSolver {
+    /// feral 0.22's multifrontal LDLᵀ (pounce's own default).
+    #[default]
+    Feral,
+    /// faer 0.24's supernodal LDLᵀ with Bunch-Kaufman pivoting inside supernodes (`faer_ldlt.rs`).
+    Faer,
+}
+
 /// How ripopt solves the KKT system. IPOPT chooses its own through `ipopt_linear_solver`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -95,6 +106,8 @@ pub struct SolverOptions {
     /// IPOPT does, and the nested loop cost a third of each iteration on the gait predictions
     /// (docs/gait.md).
     pub feral_refine: bool,
+    /// pounce only: the sparse LDLᵀ of its KKT systems.
+    pub pounce_linear_solver: PounceLinearSolver,
 }
 
 impl Default for SolverOptions {
@@ -119,6 +132,7 @@ impl Default for SolverOptions {
             linear_solver: LinearSolver::Direct,
             ipopt_linear_solver: "mumps".to_string(),
             feral_refine: false,
+            pounce_linear_solver: PounceLinearSolver::Feral,
         }
     }
 }

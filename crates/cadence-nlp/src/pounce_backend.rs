@@ -1,6 +1,7 @@
 //! pounce (`pounce-rs` 0.14, EPL-2.0): a pure-Rust port of IPOPT, with IPOPT's options,
 //! algorithm (filter line search, inertia correction, restoration phase, limited-memory
-//! Hessian) and return codes, and feral's sparse LDLᵀ as the linear solver.
+//! Hessian) and return codes, and feral's sparse LDLᵀ as the linear solver, or faer's
+//! (`pounce_linear_solver = "faer"`, `faer_ldlt.rs`) through pounce's backend factory.
 //!
 //! Findings from reading pounce-rs 0.14 that shape this adapter:
 //! - The problem is a `TNLP` handed over as `Rc<RefCell<dyn TNLP>>`, which is `'static`: the
@@ -28,9 +29,10 @@ use pounce_rs::{
 };
 
 use crate::eval::Evaluator;
+use crate::faer_ldlt::FaerLdlt;
 use crate::ipopt_style::{failed_outcome, ipopt_options, map_status, Value};
 use crate::monitor::Monitor;
-use crate::options::SolverOptions;
+use crate::options::{PounceLinearSolver, SolverOptions};
 use crate::solution::{Iteration, Status};
 use crate::Outcome;
 
@@ -237,6 +239,12 @@ pub(crate) fn run(ev: &Evaluator, options: &SolverOptions, monitor: &mut Monitor
         if let Err(why) = set_option(&mut app, name, &value) {
             return failed(Status::InvalidOption(why));
         }
+    }
+    if options.pounce_linear_solver == PounceLinearSolver::Faer {
+        if options.feral_refine {
+            warnings.push("feral_refine applies to pounce's feral LDLᵀ only; pounce_linear_solver = \"faer\" does not read it".into());
+        }
+        app.set_linear_backend_factory(Box::new(|_choice| Box::new(FaerLdlt::new()) as Box<dyn pounce_linsol::SparseSymLinearSolverInterface>));
     }
     let ctx = Ctx { ev, monitor: RefCell::new(monitor), warm };
     let adapter = Rc::new(RefCell::new(Adapter { ctx: &ctx as *const Ctx as *const (), done: Final::default(), objective_scale: None }));

@@ -2,7 +2,7 @@
 
 mod common;
 
-use cadence_nlp::{solve, Backend, HessianMode, Iteration, Nlp, Solution, SolverOptions, Status};
+use cadence_nlp::{solve, Backend, HessianMode, Iteration, Nlp, PounceLinearSolver, Solution, SolverOptions, Status};
 use common::*;
 
 fn options(backend: Backend) -> SolverOptions {
@@ -29,8 +29,15 @@ fn assert_hs071(sol: &Solution) {
 
 macro_rules! backend_tests {
     ($module:ident, $backend:expr) => {
+        backend_tests!($module, $backend, PounceLinearSolver::Feral);
+    };
+    ($module:ident, $backend:expr, $pounce_linear_solver:expr) => {
         mod $module {
             use super::*;
+
+            fn options(backend: Backend) -> SolverOptions {
+                SolverOptions { pounce_linear_solver: $pounce_linear_solver, ..super::options(backend) }
+            }
 
             #[test]
             fn hs071_exact_hessian() {
@@ -299,6 +306,8 @@ macro_rules! backend_tests {
 
 backend_tests!(ripopt, Backend::Ripopt);
 backend_tests!(pounce, Backend::Pounce);
+// The same tests with pounce factoring its KKT systems with faer (src/faer_ldlt.rs).
+backend_tests!(pounce_faer, Backend::Pounce, PounceLinearSolver::Faer);
 #[cfg(feature = "ipopt")]
 backend_tests!(ipopt, Backend::Ipopt);
 

@@ -238,9 +238,63 @@ fn run(args: &Args) -> Result<(), String> {
                 Err(e) => println!("| faer LDL^T | {name} | failed: {e} | | | | | | |"),
             }
         }
+        // The pounce backend as pounce calls it: the constraint block's diagonal is -delta_c = 0
+        // on the first try.
+        let mut k0 = k.clone();
+        for c in nv..k0.n {
+            for p in k0.col_ptr[c]..k0.col_ptr[c + 1] {
+                if k0.row_idx[p] == c {
+                    k0.values[p] = 0.0;
+                }
+            }
+        }
+        let rhs0 = k0.symv(&ones);
+        match bench_faer_ldlt(&k0, args.reps, &rhs0) {
+            Ok((r, ordering)) => r.print("cadence faer_ldlt (pounce backend, delta_c = 0)", &format!("{ordering}, zero-diagonal rows after their neighbours")),
+            Err(e) => println!("| cadence faer_ldlt | - | failed: {e} | | | | | | |"),
+        }
         std::io::stdout().flush().ok();
     }
     Ok(())
+}
+
+/// `cadence_nlp::faer_ldlt::FaerLdlt` through pounce's linear-solver interface: the first
+/// factorisation includes the analysis, later ones reuse it.
+fn bench_faer_ldlt(k: &Lower, reps: usize, rhs: &[f64]) -> Result<(BenchRow, &'static str), String> {
+    use cadence_nlp::faer_ldlt::FaerLdlt;
+    use pounce_linsol::{ESymSolverStatus, SparseSymLinearSolverInterface};
+    let (mut ia, mut ja) = (Vec::new(), Vec::new());
+    for c in 0..k.n {
+        for p in k.col_ptr[c]..k.col_ptr[c + 1] {
+            ia.push(k.row_idx[p] as i32 + 1);
+            ja.push(c as i32 + 1);
+        }
+    }
+    let mut solver = FaerLdlt::new();
+    if solver.initialize_structure(k.n as i32, ia.len() as i32, &ia, &ja) != ESymSolverStatus::Success {
+        return Err("structure refused".into());
+    }
+    solver.values_array_mut().copy_from_slice(&k.values);
+    let mut x = rhs.to_vec();
+    let t = Instant::now();
+    let status = solver.multi_solve(true, &ia, &ja, 1, &mut x, false, 0);
+    let first_ms = ms(t);
+    if status != ESymSolverStatus::Success {
+        return Err(format!("{status:?}"));
+    }
+    let (mut factor_ms, mut solve_ms) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..reps {
+        let mut y = rhs.to_vec();
+        let t = Instant::now();
+        solver.multi_solve(true, &ia, &ja, 1, &mut y, false, 0);
+        factor_ms = factor_ms.min(ms(t));
+        let t = Instant::now();
+        solver.multi_solve(false, &ia, &ja, 1, &mut y, false, 0);
+        solve_ms = solve_ms.min(ms(t));
+    }
+    let negative = solver.number_of_neg_evals() as usize;
+    let row = BenchRow { nnz_l: solver.factor_len(), flops: None, analyse_ms: first_ms - factor_ms, factor_ms: factor_ms - solve_ms, solve_ms, residual: residual(k, &x, rhs), inertia: Some((k.n - negative, negative, 0)) };
+    Ok((row, solver.ordering()))
 }
 
 fn ms(t: Instant) -> f64 {
@@ -261,6 +315,7 @@ impl SplitMix64 {
 }
 
 /// A symmetric matrix by its lower triangle in compressed columns (rows sorted, no duplicates).
+#[derive(Clone)]
 struct Lower {
     n: usize,
     col_ptr: Vec<usize>,
