@@ -72,6 +72,8 @@ pub(crate) struct ProblemInfo {
     /// `None` with a limited-memory Hessian: the Nlp's Hessian is then never queried.
     pub hessian: Option<Sparsity>,
     pub warm: Option<WarmStart>,
+    /// [`Nlp::variable_stages`], checked for length.
+    pub stages: Option<Vec<Option<usize>>>,
     /// Time spent in the Nlp while gathering this.
     pub setup_s: f64,
 }
@@ -144,7 +146,8 @@ impl ProblemInfo {
         } else {
             None
         };
-        Ok(ProblemInfo { n, m, x_lower, x_upper, g_lower, g_upper, x0, jacobian, hessian, warm, setup_s: 0.0 })
+        let stages = nlp.variable_stages().filter(|s| s.len() == n);
+        Ok(ProblemInfo { n, m, x_lower, x_upper, g_lower, g_upper, x0, jacobian, hessian, warm, stages, setup_s: 0.0 })
     }
 
     fn check(&self, nlp: &dyn Nlp) -> Result<(), String> {

@@ -167,6 +167,63 @@ impl Graph {
         (order, inv)
     }
 
+    /// The same elimination in a postorder of its elimination tree: the fill is the same, but
+    /// columns with nested patterns become consecutive and so form supernodes (a custom order
+    /// reaches faer's symbolic analysis as given). Each row still follows its neighbours that
+    /// preceded it, since a row is an ancestor of every earlier row it is coupled to.
+    fn postordered(&self, fwd: &[usize], inv: &[usize]) -> (Vec<usize>, Vec<usize>) {
+        let n = self.len();
+        // Elimination tree of the permuted matrix (Liu's algorithm with path compression).
+        let mut parent = vec![usize::MAX; n];
+        let mut ancestor = vec![usize::MAX; n];
+        for j in 0..n {
+            for &u in &self.neighbours[fwd[j]] {
+                let mut k = inv[u];
+                if k >= j {
+                    continue;
+                }
+                while ancestor[k] != usize::MAX && ancestor[k] != j {
+                    let next = ancestor[k];
+                    ancestor[k] = j;
+                    k = next;
+                }
+                if ancestor[k] == usize::MAX {
+                    ancestor[k] = j;
+                    parent[k] = j;
+                }
+            }
+        }
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
+        let mut roots = Vec::new();
+        for k in 0..n {
+            match parent[k] {
+                usize::MAX => roots.push(k),
+                p => children[p].push(k),
+            }
+        }
+        let mut post = Vec::with_capacity(n);
+        let mut stack: Vec<(usize, usize)> = Vec::new();
+        for &root in &roots {
+            stack.push((root, 0));
+            while let Some(&mut (v, ref mut next)) = stack.last_mut() {
+                if *next < children[v].len() {
+                    let child = children[v][*next];
+                    *next += 1;
+                    stack.push((child, 0));
+                } else {
+                    post.push(v);
+                    stack.pop();
+                }
+            }
+        }
+        let order: Vec<usize> = post.iter().map(|&k| fwd[k]).collect();
+        let mut new_inv = vec![0usize; n];
+        for (k, &v) in order.iter().enumerate() {
+            new_inv[v] = k;
+        }
+        (order, new_inv)
+    }
+
     /// Breadth-first order from `start` over the rows not yet placed, neighbours by increasing
     /// degree; `level` records each visited row's distance (reset by the caller).
     fn breadth_first(&self, start: usize, placed: &[bool], level: &mut [usize]) -> Vec<usize> {
@@ -243,17 +300,26 @@ pub struct FaerLdlt {
     negative_pivots: Index,
     /// The base order the analysis chose.
     ordering: &'static str,
+    /// A base order by collocation stage from the caller (`with_stage_order`).
+    stage_order: Option<Vec<usize>>,
 }
 
 impl Default for FaerLdlt {
     fn default() -> Self {
-        FaerLdlt { pattern: None, triplet_values: Vec::new(), values: Vec::new(), symbolic: None, factor: None, workspace: MemBuffer::new(StackReq::EMPTY), negative_pivots: 0, ordering: "" }
+        FaerLdlt { pattern: None, triplet_values: Vec::new(), values: Vec::new(), symbolic: None, factor: None, workspace: MemBuffer::new(StackReq::EMPTY), negative_pivots: 0, ordering: "", stage_order: None }
     }
 }
 
 impl FaerLdlt {
     pub fn new() -> FaerLdlt {
         FaerLdlt::default()
+    }
+
+    /// With a base order of the KKT rows by collocation stage (each stage's variables, then its
+    /// constraints), tried beside AMD and reverse Cuthill-McKee; ignored if its length is not
+    /// the matrix's.
+    pub fn with_stage_order(order: Vec<usize>) -> FaerLdlt {
+        FaerLdlt { stage_order: Some(order), ..FaerLdlt::default() }
     }
 
     /// The base order the first factorisation chose ("" before it).
@@ -279,14 +345,16 @@ impl FaerLdlt {
         let pattern = self.pattern.as_ref().expect("structure initialised");
         let n = pattern.dim;
         let graph = pattern.graph(&self.values);
-        // Two base orders, each with the zero rows delayed; the smaller factor wins (ties: AMD).
-        // AMD suits problems whose stages couple weakly (the inverse problems); the banded
-        // order suits long chains of stages with free global variables (the gait predictions).
+        // Up to three base orders, each with the zero rows delayed; the smaller factor wins
+        // (ties: the earlier). AMD suits problems whose stages couple weakly (the inverse
+        // problems); the stage order, or without it the banded one, suits long chains of stages.
         let mut best: Option<(SymbolicCholesky<usize>, &'static str)> = None;
-        let candidates: [(&'static str, Option<Vec<usize>>); 2] = [("AMD", pattern.amd()), ("reverse Cuthill-McKee", Some(graph.reverse_cuthill_mckee()))];
+        let stages = self.stage_order.clone().filter(|order| is_permutation(order, n));
+        let candidates: [(&'static str, Option<Vec<usize>>); 3] = [("AMD", pattern.amd()), ("reverse Cuthill-McKee", Some(graph.reverse_cuthill_mckee())), ("collocation stages", stages)];
         for (name, base) in candidates {
             let Some(base) = base else { continue };
             let (fwd, inv) = graph.delay_zero_rows(&base);
+            let (fwd, inv) = graph.postordered(&fwd, &inv);
             let perm = faer::perm::PermRef::new_checked(&fwd, &inv, n);
             // Supernodal always: the simplicial path has no pivoting at all.
             let params = CholeskySymbolicParams { supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL, ..Default::default() };
@@ -352,6 +420,11 @@ impl FaerLdlt {
             ESymSolverStatus::Singular
         }
     }
+}
+
+fn is_permutation(order: &[usize], n: usize) -> bool {
+    let mut seen = vec![false; n];
+    order.len() == n && order.iter().all(|&v| v < n && !std::mem::replace(&mut seen[v], true))
 }
 
 /// Negative eigenvalues of D and the smallest and largest pivot magnitude (a 2x2 block counts

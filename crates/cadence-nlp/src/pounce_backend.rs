@@ -28,7 +28,7 @@ use pounce_rs::{
     SparsityRequest, StartingPoint, TNLP,
 };
 
-use crate::eval::Evaluator;
+use crate::eval::{Evaluator, ProblemInfo};
 use crate::faer_ldlt::FaerLdlt;
 use crate::ipopt_style::{failed_outcome, ipopt_options, map_status, Value};
 use crate::monitor::Monitor;
@@ -244,7 +244,14 @@ pub(crate) fn run(ev: &Evaluator, options: &SolverOptions, monitor: &mut Monitor
         if options.feral_refine {
             warnings.push("feral_refine applies to pounce's feral LDLᵀ only; pounce_linear_solver = \"faer\" does not read it".into());
         }
-        app.set_linear_backend_factory(Box::new(|_choice| Box::new(FaerLdlt::new()) as Box<dyn pounce_linsol::SparseSymLinearSolverInterface>));
+        let stage_order = info.stages.as_deref().map(|stages| kkt_stage_order(info, stages));
+        app.set_linear_backend_factory(Box::new(move |_choice| {
+            let solver = match &stage_order {
+                Some(order) => FaerLdlt::with_stage_order(order.clone()),
+                None => FaerLdlt::new(),
+            };
+            Box::new(solver) as Box<dyn pounce_linsol::SparseSymLinearSolverInterface>
+        }));
     }
     let ctx = Ctx { ev, monitor: RefCell::new(monitor), warm };
     let adapter = Rc::new(RefCell::new(Adapter { ctx: &ctx as *const Ctx as *const (), done: Final::default(), objective_scale: None }));
@@ -279,5 +286,87 @@ pub(crate) fn run(ev: &Evaluator, options: &SolverOptions, monitor: &mut Monitor
         },
         // No final iterate (the solve stopped before its first iteration).
         None => Outcome { iterations, ..failed(status) },
+    }
+}
+
+/// The rows of pounce's KKT matrix ordered by collocation stage: per stage its variables, the
+/// slacks of its inequalities, then its equality and inequality multipliers; global rows last.
+/// pounce's layout (as IPOPT's): the variables that are not fixed (`x_l == x_u` makes a
+/// parameter of a variable), one slack per inequality, then the equality and the inequality
+/// multipliers. A constraint's stage is the latest of its variables' unless they span more than
+/// two stages (periodicity, integrals), which makes it global. `FaerLdlt` checks the length
+/// against its matrix and compares this order's fill with its own.
+fn kkt_stage_order(info: &ProblemInfo, stages: &[Option<usize>]) -> Vec<usize> {
+    let free: Vec<bool> = (0..info.n).map(|i| info.x_lower[i] != info.x_upper[i]).collect();
+    let mut kkt_of_var = vec![usize::MAX; info.n];
+    let mut n_x = 0;
+    for i in 0..info.n {
+        if free[i] {
+            kkt_of_var[i] = n_x;
+            n_x += 1;
+        }
+    }
+    let equality: Vec<bool> = (0..info.m).map(|j| info.g_lower[j] == info.g_upper[j]).collect();
+    let n_d = equality.iter().filter(|&&e| !e).count();
+    let n_c = info.m - n_d;
+    let (mut lo, mut hi) = (vec![usize::MAX; info.m], vec![0usize; info.m]);
+    for (&row, &col) in info.jacobian.rows.iter().zip(&info.jacobian.cols) {
+        if let (true, Some(stage)) = (free[col], stages[col]) {
+            lo[row] = lo[row].min(stage);
+            hi[row] = hi[row].max(stage);
+        }
+    }
+    let con_stage: Vec<Option<usize>> = (0..info.m).map(|j| (lo[j] != usize::MAX && hi[j] - lo[j] <= 2).then_some(hi[j])).collect();
+    let n_stages = stages.iter().chain(&con_stage).flatten().max().map_or(0, |s| s + 1);
+    // Bucket n_stages is the global one.
+    let mut buckets: Vec<[Vec<usize>; 4]> = vec![Default::default(); n_stages + 1];
+    for i in (0..info.n).filter(|&i| free[i]) {
+        buckets[stages[i].unwrap_or(n_stages)][0].push(kkt_of_var[i]);
+    }
+    let (mut next_c, mut next_d) = (0, 0);
+    for j in 0..info.m {
+        let b = con_stage[j].unwrap_or(n_stages);
+        if equality[j] {
+            buckets[b][2].push(n_x + n_d + next_c);
+            next_c += 1;
+        } else {
+            buckets[b][1].push(n_x + next_d);
+            buckets[b][3].push(n_x + n_d + n_c + next_d);
+            next_d += 1;
+        }
+    }
+    buckets.into_iter().flat_map(|parts| parts.into_iter().flatten()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::Sparsity;
+
+    #[test]
+    fn kkt_rows_are_ordered_by_stage_in_pounces_layout() {
+        // Variables: x0 (stage 0), x1 (fixed, stage 0), x2 (stage 1), x3 (global), x4 (stage 2).
+        // Constraints: g0 = x0 + x2 (equality, stage 1), g1 = x2 + x4 (inequality, stage 2),
+        // g2 = x0 + x4 + x3 (equality; x3 is global, the rest spans stages 0-2: stage 2),
+        // g3 = x3 (inequality, global).
+        let info = ProblemInfo {
+            n: 5,
+            m: 4,
+            x_lower: vec![0.0, 1.0, 0.0, 0.0, 0.0],
+            x_upper: vec![1.0, 1.0, 1.0, 1.0, 1.0],
+            g_lower: vec![0.0, 0.0, 1.0, 0.0],
+            g_upper: vec![0.0, 1.0, 1.0, 2.0],
+            x0: vec![0.5; 5],
+            jacobian: Sparsity { rows: vec![0, 0, 1, 1, 2, 2, 2, 3], cols: vec![0, 2, 2, 4, 0, 4, 3, 3] },
+            hessian: None,
+            warm: None,
+            stages: None,
+            setup_s: 0.0,
+        };
+        let stages = [Some(0), Some(0), Some(1), None, Some(2)];
+        // pounce's KKT: x0 x2 x3 x4 (x1 is fixed) | s1 s3 | y0 y2 | y1 y3 = rows 0..10.
+        let order = kkt_stage_order(&info, &stages);
+        // stage 0: x0; stage 1: x2, y0; stage 2: x4, s1, y2, y1; global: x3, s3, y3.
+        assert_eq!(order, vec![0, 1, 6, 3, 4, 7, 8, 2, 5, 9]);
     }
 }

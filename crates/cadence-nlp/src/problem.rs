@@ -50,6 +50,13 @@ pub trait Nlp: Sync {
         false
     }
 
+    /// Optional stage of each variable: the collocation point it belongs to, `None` for global
+    /// variables (parameters, a free duration). A linear solver may order its KKT matrix by
+    /// stage (`faer_ldlt`); the default gives none.
+    fn variable_stages(&self) -> Option<Vec<Option<usize>>> {
+        None
+    }
+
     /// Optional variable names for messages (index -> name).
     fn variable_name(&self, _index: usize) -> Option<String> {
         None

@@ -55,6 +55,9 @@ pub struct SparseNlp {
     layout: Option<Layout>,
     /// Nanoseconds spent evaluating blocks, per kind (values, Jacobian, Hessian).
     pub eval_nanos: [Arc<AtomicU64>; 3],
+    /// The collocation point of each variable, `None` for global ones (set by the
+    /// transcription; [`Nlp::variable_stages`]).
+    pub var_stage: Option<Vec<Option<usize>>>,
 }
 
 /// Precomputed scatter positions.
@@ -461,6 +464,10 @@ impl Nlp for SparseNlp {
             }
         }
         Self::check_finite(values, &[], "Hessian entry")
+    }
+
+    fn variable_stages(&self) -> Option<Vec<Option<usize>>> {
+        self.var_stage.clone()
     }
 
     fn variable_name(&self, index: usize) -> Option<String> {

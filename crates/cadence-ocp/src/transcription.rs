@@ -429,6 +429,21 @@ pub fn transcribe(problem: &Problem, scheme: Scheme, n_mesh: usize, guess: &Traj
         }
     }
     nlp.finalize();
+    // Each variable's collocation point, for linear solvers that order the KKT matrix by stage;
+    // parameters and a free duration stay global.
+    let mut var_stage = vec![None; nlp.var_names.len()];
+    for (p, vars) in state_vars.iter().enumerate().chain(control_vars.iter().enumerate()) {
+        for &v in vars {
+            var_stage[v] = Some(p);
+        }
+    }
+    let points_per_mesh = if scheme == Scheme::HermiteSimpson { 2 } else { 1 };
+    for (m, vars) in slack_vars.iter().enumerate() {
+        for &v in vars {
+            var_stage[v] = Some((m * points_per_mesh).min(n_points - 1));
+        }
+    }
+    nlp.var_stage = Some(var_stage);
     Ok(Transcription {
         nlp,
         scheme,

@@ -249,7 +249,7 @@ fn run(args: &Args) -> Result<(), String> {
             }
         }
         let rhs0 = k0.symv(&ones);
-        match bench_faer_ldlt(&k0, args.reps, &rhs0) {
+        match bench_faer_ldlt(&k0, args.reps, &rhs0, Some(stage.perm.clone())) {
             Ok((r, ordering)) => r.print("cadence faer_ldlt (pounce backend, delta_c = 0)", &format!("{ordering}, zero-diagonal rows after their neighbours")),
             Err(e) => println!("| cadence faer_ldlt | - | failed: {e} | | | | | | |"),
         }
@@ -258,9 +258,10 @@ fn run(args: &Args) -> Result<(), String> {
     Ok(())
 }
 
-/// `cadence_nlp::faer_ldlt::FaerLdlt` through pounce's linear-solver interface: the first
-/// factorisation includes the analysis, later ones reuse it.
-fn bench_faer_ldlt(k: &Lower, reps: usize, rhs: &[f64]) -> Result<(BenchRow, &'static str), String> {
+/// `cadence_nlp::faer_ldlt::FaerLdlt` through pounce's linear-solver interface, with the
+/// stage-wise order as its third candidate: the first factorisation includes the analysis,
+/// later ones reuse it.
+fn bench_faer_ldlt(k: &Lower, reps: usize, rhs: &[f64], stage_order: Option<Vec<usize>>) -> Result<(BenchRow, &'static str), String> {
     use cadence_nlp::faer_ldlt::FaerLdlt;
     use pounce_linsol::{ESymSolverStatus, SparseSymLinearSolverInterface};
     let (mut ia, mut ja) = (Vec::new(), Vec::new());
@@ -270,7 +271,10 @@ fn bench_faer_ldlt(k: &Lower, reps: usize, rhs: &[f64]) -> Result<(BenchRow, &'s
             ja.push(c as i32 + 1);
         }
     }
-    let mut solver = FaerLdlt::new();
+    let mut solver = match stage_order {
+        Some(order) => FaerLdlt::with_stage_order(order),
+        None => FaerLdlt::new(),
+    };
     if solver.initialize_structure(k.n as i32, ia.len() as i32, &ia, &ja) != ESymSolverStatus::Success {
         return Err("structure refused".into());
     }
