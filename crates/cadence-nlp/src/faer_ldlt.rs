@@ -11,16 +11,18 @@
 //!   whose diagonal is -δc = 0, and variables that enter linearly) is moved after all of its
 //!   neighbours with a nonzero diagonal, except dense ones (global variables). Its pivot has
 //!   then received -J W⁻¹ Jᵀ before it is eliminated, instead of being an exact zero that
-//!   pivoting confined to one supernode cannot always avoid. The base order is AMD or reverse
-//!   Cuthill-McKee, whichever gives the smaller factor. Tried and dropped: a zero row after
-//!   only one neighbour (zero pivots), and pairing each zero row with one neighbour for AMD
-//!   (a matching): pivots grew to 1e22 on the gait tracking.
+//!   pivoting confined to one supernode cannot always avoid. The result is put in a postorder
+//!   of its elimination tree. The base order is AMD, reverse Cuthill-McKee or the caller's
+//!   order by collocation stage (`with_stage_order`), whichever gives the smallest factor.
+//!   Tried and dropped: a zero row after only one neighbour (zero pivots), and pairing each
+//!   zero row with one neighbour for AMD (a matching): pivots grew to 1e22 on the gait tracking.
 //! - **Inertia** is read from the signs of D's 1x1 and 2x2 blocks (Sylvester's law), which is
 //!   what pounce's inertia correction needs. A zero pivot (below `ZERO_PIVOT` of the largest)
 //!   is reported as singular, so pounce perturbs (δc, δw) and factors again.
 //!
 //! Pounce refines the unreduced Newton system itself, as IPOPT does, so no refinement here.
-//! The factorisation runs sequentially: the same matrix gives the same bits on any machine.
+//! The factorisation runs sequentially: the same matrix gives the same bits whatever the
+//! thread count.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering};
@@ -570,6 +572,59 @@ mod tests {
         let (status, _, negative) = factor_and_solve(3, &entries, &b, 1);
         assert_eq!(status, ESymSolverStatus::WrongInertia);
         assert_eq!(negative, 2);
+    }
+
+    /// A collocation-like chain: x_0..x_n with H = 1 on the diagonal, constraints
+    /// c_k = x_k - x_{k+1} + t (t global: in every constraint), laid out [x | t | c].
+    fn chain(n: usize) -> (usize, Vec<(i32, i32, f64)>) {
+        let nx = n + 1;
+        let dim = nx + 1 + n;
+        let mut entries = Vec::new();
+        for i in 0..=nx {
+            entries.push((i as i32 + 1, i as i32 + 1, 1.0));
+        }
+        for k in 0..n {
+            let row = (nx + 1 + k) as i32 + 1;
+            entries.push((row, row, 0.0));
+            entries.push((row, k as i32 + 1, 1.0));
+            entries.push((row, k as i32 + 2, -1.0));
+            entries.push((row, nx as i32 + 1, 0.5));
+        }
+        (dim, entries)
+    }
+
+    #[test]
+    fn each_constraint_row_follows_its_local_variables_in_every_candidate_order() {
+        // 400 constraints: the global variable's degree is above AMD's 10 sqrt(n) = 283.
+        let (dim, entries) = chain(400);
+        let ia: Vec<i32> = entries.iter().map(|e| e.0).collect();
+        let ja: Vec<i32> = entries.iter().map(|e| e.1).collect();
+        let pattern = Pattern::from_triplets(dim, &ia, &ja).unwrap();
+        let mut values = vec![0.0; pattern.row_idx.len()];
+        for (k, e) in entries.iter().enumerate() {
+            values[pattern.slot[k]] += e.2;
+        }
+        let graph = pattern.graph(&values);
+        assert_eq!(graph.dense.iter().filter(|&&d| d).count(), 1, "the global variable is dense");
+        for base in [pattern.amd().unwrap(), graph.reverse_cuthill_mckee()] {
+            let (fwd, inv) = graph.delay_zero_rows(&base);
+            let (fwd, inv) = graph.postordered(&fwd, &inv);
+            assert!(is_permutation(&fwd, dim));
+            for (k, &v) in fwd.iter().enumerate() {
+                assert_eq!(inv[v], k);
+            }
+            for z in (0..dim).filter(|&z| graph.zero_diag[z]) {
+                for &u in graph.neighbours[z].iter().filter(|&&u| !graph.dense[u]) {
+                    assert!(inv[u] < inv[z], "constraint row {z} before its variable {u}");
+                }
+            }
+        }
+        // And the factorisation of the whole chain: n constraints, n negative eigenvalues.
+        let b: Vec<f64> = (0..dim).map(|i| (i % 7) as f64 - 3.0).collect();
+        let (status, x, negative) = factor_and_solve(dim, &entries, &b, 400);
+        assert_eq!(status, ESymSolverStatus::Success);
+        assert_eq!(negative, 400);
+        assert!(residual(dim, &entries, &x, &b) < 1e-12);
     }
 
     #[test]
