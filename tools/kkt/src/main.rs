@@ -439,21 +439,8 @@ struct StageOrder {
 
 fn stage_order(tr: &cadence_ocp::transcription::Transcription, nv: usize, nc: usize, jr: &[usize], jc: &[usize]) -> StageOrder {
     let np = tr.n_points();
-    let mut var_stage: Vec<Option<usize>> = vec![None; nv];
-    for (p, vars) in tr.state_vars.iter().enumerate().chain(tr.control_vars.iter().enumerate()) {
-        for &v in vars {
-            var_stage[v] = Some(p.min(np.saturating_sub(1)));
-        }
-    }
-    let slack_scale = if tr.slack_vars.len() == np || tr.slack_vars.len() < 2 { 1.0 } else { (np - 1) as f64 / (tr.slack_vars.len() - 1) as f64 };
-    for (m, vars) in tr.slack_vars.iter().enumerate() {
-        for &v in vars {
-            var_stage[v] = Some(((m as f64 * slack_scale).round() as usize).min(np.saturating_sub(1)));
-        }
-    }
-    for &v in tr.param_vars.iter().chain(tr.duration_var.iter()) {
-        var_stage[v] = None;
-    }
+    // Each variable's collocation point as the transcription records it (Nlp::variable_stages).
+    let var_stage: Vec<Option<usize>> = tr.nlp.var_stage.clone().unwrap_or_else(|| vec![None; nv]);
     let mut lo = vec![usize::MAX; nc];
     let mut hi = vec![0usize; nc];
     for k in 0..jr.len() {
