@@ -68,7 +68,7 @@ mod pounce_backend;
 use std::time::Instant;
 
 pub use options::{Backend, HessianMode, LinearSolver, MuStrategy, PounceLinearSolver, SolverOptions};
-pub use problem::{EvalResult, Nlp, Sparsity};
+pub use problem::{constraint_stages, EvalResult, Nlp, Sparsity};
 pub use solution::{EvalCounts, Iteration, Solution, Status, Timing};
 
 use eval::{Evaluator, ProblemInfo};

@@ -309,14 +309,9 @@ fn kkt_stage_order(info: &ProblemInfo, stages: &[Option<usize>]) -> Vec<usize> {
     let equality: Vec<bool> = (0..info.m).map(|j| info.g_lower[j] == info.g_upper[j]).collect();
     let n_d = equality.iter().filter(|&&e| !e).count();
     let n_c = info.m - n_d;
-    let (mut lo, mut hi) = (vec![usize::MAX; info.m], vec![0usize; info.m]);
-    for (&row, &col) in info.jacobian.rows.iter().zip(&info.jacobian.cols) {
-        if let (true, Some(stage)) = (free[col], stages[col]) {
-            lo[row] = lo[row].min(stage);
-            hi[row] = hi[row].max(stage);
-        }
-    }
-    let con_stage: Vec<Option<usize>> = (0..info.m).map(|j| (lo[j] != usize::MAX && hi[j] - lo[j] <= 2).then_some(hi[j])).collect();
+    // Fixed variables are not in the KKT matrix: they place no constraint.
+    let free_stages: Vec<Option<usize>> = stages.iter().zip(&free).map(|(&s, &f)| s.filter(|_| f)).collect();
+    let con_stage = crate::problem::constraint_stages(&free_stages, info.m, &info.jacobian.rows, &info.jacobian.cols);
     let n_stages = stages.iter().chain(&con_stage).flatten().max().map_or(0, |s| s + 1);
     // Bucket n_stages is the global one.
     let mut buckets: Vec<[Vec<usize>; 4]> = vec![Default::default(); n_stages + 1];

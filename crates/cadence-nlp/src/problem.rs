@@ -20,6 +20,20 @@ impl Sparsity {
 
 pub type EvalResult = Result<(), String>;
 
+/// Each constraint's stage, from its variables' ([`Nlp::variable_stages`]): the latest of them,
+/// or `None` (global) when its staged variables span more than two stages (periodicity,
+/// integrals) or it has none. `rows`/`cols` are the Jacobian's pattern.
+pub fn constraint_stages(var_stage: &[Option<usize>], n_cons: usize, rows: &[usize], cols: &[usize]) -> Vec<Option<usize>> {
+    let (mut lo, mut hi) = (vec![usize::MAX; n_cons], vec![0usize; n_cons]);
+    for (&row, &col) in rows.iter().zip(cols) {
+        if let Some(stage) = var_stage[col] {
+            lo[row] = lo[row].min(stage);
+            hi[row] = hi[row].max(stage);
+        }
+    }
+    (0..n_cons).map(|j| (lo[j] != usize::MAX && hi[j] - lo[j] <= 2).then_some(hi[j])).collect()
+}
+
 /// A nonlinear program. Implementations must be deterministic: the same `x` gives the same values.
 pub trait Nlp: Sync {
     fn n_vars(&self) -> usize;

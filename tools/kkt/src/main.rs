@@ -441,15 +441,7 @@ fn stage_order(tr: &cadence_ocp::transcription::Transcription, nv: usize, nc: us
     let np = tr.n_points();
     // Each variable's collocation point as the transcription records it (Nlp::variable_stages).
     let var_stage: Vec<Option<usize>> = tr.nlp.var_stage.clone().unwrap_or_else(|| vec![None; nv]);
-    let mut lo = vec![usize::MAX; nc];
-    let mut hi = vec![0usize; nc];
-    for k in 0..jr.len() {
-        if let Some(s) = var_stage[jc[k]] {
-            lo[jr[k]] = lo[jr[k]].min(s);
-            hi[jr[k]] = hi[jr[k]].max(s);
-        }
-    }
-    let con_stage: Vec<Option<usize>> = (0..nc).map(|i| if lo[i] == usize::MAX || hi[i] - lo[i] > 2 { None } else { Some(hi[i]) }).collect();
+    let con_stage = cadence_nlp::constraint_stages(&var_stage, nc, jr, jc);
     let mut perm = Vec::with_capacity(nv + nc);
     let mut by_stage: Vec<(Vec<usize>, Vec<usize>)> = vec![(Vec::new(), Vec::new()); np.max(1)];
     for (v, s) in var_stage.iter().enumerate() {
