@@ -150,7 +150,10 @@ const TREND_COLUMNS: [&str; 10] = [
 /// Trend plots (empty unless the sweep is not a full two-key grid, its first swept key is
 /// numeric with at least three values, and at least three cases converged): each measure of
 /// [`TREND_COLUMNS`] over that key, divided by its value at the middle converged case (the
-/// median of the key's values), so 1 marks the middle case.
+/// median of the key's values), so 1 marks the middle case. Cases that differ in another swept
+/// key that is not a number (a criterion, a muscle set) are different series of cases: each
+/// such setting gets its own plot. Other numeric keys (a gear ratio set with each cadence)
+/// travel with the first.
 pub fn trends_html(header: &[String], rows: &[Vec<String>]) -> String {
     if grid_axes(header, rows).is_some() {
         return String::new();
@@ -161,28 +164,44 @@ pub fn trends_html(header: &[String], rows: &[Vec<String>]) -> String {
         return String::new();
     }
     let key = cols.start;
-    let mut ok: Vec<&Vec<String>> = rows.iter().filter(|r| r[status] == "Optimal" || r[status] == "Acceptable").collect();
-    ok.sort_by(|a, b| a[key].parse::<f64>().unwrap_or(f64::NAN).total_cmp(&b[key].parse::<f64>().unwrap_or(f64::NAN)));
-    if ok.len() < 3 || levels(rows, key).len() < 3 {
-        return String::new();
+    // The other swept keys whose values are not all numbers (an unset value is a level too).
+    let settings: Vec<usize> = (key + 1..cols.end).filter(|&c| !rows.iter().all(|r| r[c].is_empty() || r[c].parse::<f64>().is_ok())).collect();
+    let mut groups: std::collections::BTreeMap<Vec<&str>, Vec<&Vec<String>>> = Default::default();
+    for r in rows {
+        groups.entry(settings.iter().map(|&c| r[c].as_str()).collect()).or_default().push(r);
     }
-    let middle = ok.len() / 2;
-    let x: Vec<f64> = ok.iter().map(|r| r[key].parse().unwrap_or(f64::NAN)).collect();
-    let mut series = vec![];
-    for (k, name) in TREND_COLUMNS.iter().enumerate() {
-        let Some(c) = header.iter().position(|h| h == name) else { continue };
-        let v: Vec<f64> = ok.iter().map(|r| r[c].parse().unwrap_or(f64::NAN)).collect();
-        let base = v[middle];
-        if !(base.is_finite() && base != 0.0) {
+    let mut plots = String::new();
+    for (setting, members) in &groups {
+        let mut ok: Vec<&Vec<String>> = members.iter().copied().filter(|r| r[status] == "Optimal" || r[status] == "Acceptable").collect();
+        ok.sort_by(|a, b| a[key].parse::<f64>().unwrap_or(f64::NAN).total_cmp(&b[key].parse::<f64>().unwrap_or(f64::NAN)));
+        let all: Vec<Vec<String>> = members.iter().map(|r| (*r).clone()).collect();
+        if ok.len() < 3 || levels(&all, key).len() < 3 {
             continue;
         }
-        series.push(Series { name: name.to_string(), x: x.clone(), y: v.iter().map(|y| y / base).collect(), color: COLORS[k % COLORS.len()], dashed: k >= COLORS.len() });
+        let middle = ok.len() / 2;
+        let x: Vec<f64> = ok.iter().map(|r| r[key].parse().unwrap_or(f64::NAN)).collect();
+        let mut series = vec![];
+        for (k, name) in TREND_COLUMNS.iter().enumerate() {
+            let Some(c) = header.iter().position(|h| h == name) else { continue };
+            let v: Vec<f64> = ok.iter().map(|r| r[c].parse().unwrap_or(f64::NAN)).collect();
+            let base = v[middle];
+            if !(base.is_finite() && base != 0.0) {
+                continue;
+            }
+            series.push(Series { name: name.to_string(), x: x.clone(), y: v.iter().map(|y| y / base).collect(), color: COLORS[k % COLORS.len()], dashed: k >= COLORS.len() });
+        }
+        if series.is_empty() {
+            continue;
+        }
+        let named: Vec<String> = settings.iter().zip(setting).filter(|(_, v)| !v.is_empty()).map(|(&c, v)| format!("{} = {v}", header[c])).collect();
+        let suffix = if named.is_empty() { String::new() } else { format!("; {}", named.join(", ")) };
+        let title = format!("Normalised to {} ({} = {}){suffix}", ok[middle][0], header[key], ok[middle][key]);
+        plots.push_str(&line_plot(&title, &header[key], "value / middle case's", &series, None, 640.0, 380.0));
     }
-    if series.is_empty() {
+    if plots.is_empty() {
         return String::new();
     }
-    let title = format!("Normalised to {} ({} = {})", ok[middle][0], header[key], ok[middle][key]);
-    format!("<h2>Trends over {}</h2><div class=\"plots\">{}</div>", esc(&header[key]), line_plot(&title, &header[key], "value / middle case's", &series, None, 640.0, 380.0))
+    format!("<h2>Trends over {}</h2><div class=\"plots\">{plots}</div>", esc(&header[key]))
 }
 
 /// A cell's number: four significant digits or so.
@@ -250,6 +269,25 @@ mod tests {
         let mut two = rows.clone();
         two[0][5] = "MaxIterations".into();
         assert!(trends_html(&header, &two).is_empty());
+    }
+
+    /// A second swept key that is not a number (here a muscle set, unset in half the cases)
+    /// splits the cases into series, one plot each, each normalised to its own middle case.
+    #[test]
+    fn each_setting_of_a_non_numeric_key_gets_its_own_trend() {
+        let header = s(&["case", "nodes", "task.cadence_rpm", "model.adductor_magnus", "warm_start_from", "status", "objective", "sum_mean_activation"]);
+        let rows = vec![
+            s(&["75rpm", "25", "75.0", "", "", "Optimal", "0.18", "2.4"]),
+            s(&["90rpm", "25", "90.0", "", "", "Optimal", "0.14", "2.0"]),
+            s(&["105rpm", "25", "105.0", "", "", "Optimal", "0.13", "2.5"]),
+            s(&["75rpm_admag", "25", "75.0", "true", "", "Optimal", "0.18", "2.6"]),
+            s(&["90rpm_admag", "25", "90.0", "true", "", "Optimal", "0.14", "2.5"]),
+            s(&["105rpm_admag", "25", "105.0", "true", "", "Optimal", "0.13", "2.7"]),
+        ];
+        let html = trends_html(&header, &rows);
+        assert_eq!(html.matches("<polyline").count(), 2, "{html}");
+        assert!(html.contains("Normalised to 90rpm (task.cadence_rpm = 90.0)<"), "{html}");
+        assert!(html.contains("Normalised to 90rpm_admag (task.cadence_rpm = 90.0); model.adductor_magnus = true"), "{html}");
     }
 
     #[test]

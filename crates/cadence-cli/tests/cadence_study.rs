@@ -2,7 +2,9 @@
 //! it: every cadence converges at 265 W; each case's Neptune & Hull measures agree with its own
 //! files (peak force and activation with outputs.csv and states.sto, stress and endurance with
 //! the force and F_max); and the findings docs/cadence-study.md reports hold: the summed mean
-//! activation, the summed mean force and the metabolic rate are least at 90 rpm.
+//! activation, the summed mean force and the metabolic rate are least at 90 rpm, and with their
+//! muscle set (the adductor magnus on the gluteus maximus's excitation) every summed measure but
+//! iACT is.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -68,6 +70,27 @@ fn three_cadences_at_265_w_with_neptune_and_hull_measures() {
         let v: Vec<f64> = sums.iter().map(|s| s[k]).collect();
         assert!(v[1] < v[0] && v[1] < v[2], "{what} at 75, 90, 105 rpm: {v:?}: no longer least at 90 rpm");
     }
+    // Their muscle set (the adductor magnus added, driven by the gluteus maximus's excitation):
+    // the two excitations are one at every point, and every summed mean and peak measure but
+    // iACT, and the metabolic rate, is least at 90 rpm (docs/cadence-study.md).
+    let (labels, rows) = read_sto(&out.join("90rpm_admag/controls.sto"));
+    for side in ["r", "l"] {
+        let col = |name: String| labels.iter().position(|l| *l == name).unwrap();
+        let (g, a) = (col(format!("glut_max_{side}_excitation")), col(format!("adductor_magnus_{side}_excitation")));
+        assert!(rows.iter().all(|r| (r[g] - r[a]).abs() < 1e-9), "adductor magnus {side} not on the gluteus maximus's excitation");
+    }
+    let measures = ["mean_activation", "peak_activation", "mean_force_n", "peak_force_n", "mean_stress_mpa", "peak_stress_mpa", "mean_endurance_mpa2", "peak_endurance_mpa2"];
+    let with_admag: Vec<serde_json::Value> = ["75rpm_admag", "90rpm_admag", "105rpm_admag"].iter().map(|c| summary(c)).collect();
+    for s in &with_admag {
+        assert_eq!(s["status"], "Optimal");
+        assert!(s["muscle_quantities"]["muscles"]["adductor_magnus_l"]["mean_force_n"].as_f64().unwrap() > 50.0, "the adductor magnus does no work");
+    }
+    for m in measures {
+        let v: Vec<f64> = with_admag.iter().map(|s| s["muscle_quantities"]["sum"][m].as_f64().unwrap()).collect();
+        assert!(v[1] < v[0] && v[1] < v[2], "with the adductor magnus, summed {m} at 75, 90, 105 rpm: {v:?}: no longer least at 90 rpm");
+    }
+    let metabolic: Vec<f64> = with_admag.iter().map(|s| s["metabolics"]["average_total_w"].as_f64().unwrap()).collect();
+    assert!(metabolic[1] < metabolic[0] && metabolic[1] < metabolic[2], "{metabolic:?}");
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     assert!(csv.lines().next().unwrap().contains(",sum_mean_activation,sum_peak_activation,sum_integrated_activation_s,"), "{csv}");
     // report.html: the trend over cadence, normalised to 90 rpm (their Fig. 1), with every
@@ -94,4 +117,42 @@ fn the_cadence_is_predicted_when_it_is_free() {
     assert!((rpm - 60.0 / duration).abs() < 1e-6 * rpm, "{rpm} rpm against a revolution of {duration} s");
     assert!((rpm - 94.13).abs() < 0.05, "predicted cadence {rpm} rpm");
     assert!((s["average_power_w"].as_f64().unwrap() - 265.0).abs() < 0.01);
+}
+
+/// examples/cadence-criteria.toml: re-optimised with Neptune & Hull's summed iACT at the three
+/// cadences and with the summed mean endurance at 90 rpm. Each case converges; each criterion's
+/// objective is the summed quantity summary.json reports (the goal and the output are the same
+/// number); and the finding docs/cadence-study.md reports holds: the iACT optimum falls with
+/// cadence, so 90 rpm is not its minimum (as in their verification).
+#[test]
+fn each_criterion_re_optimised_at_three_cadences() {
+    let out = sweep_example("cadence-criteria.toml", &["--jobs", "2", "--cases", "iact_75rpm,iact_90rpm,iact_105rpm,endurance_90rpm"]);
+    let summary = |case: &str| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(out.join(case).join("summary.json")).unwrap()).unwrap() };
+    let mut iact = vec![];
+    for (case, quantity) in [("iact_75rpm", "integrated_activation_s"), ("iact_90rpm", "integrated_activation_s"), ("iact_105rpm", "integrated_activation_s"), ("endurance_90rpm", "mean_endurance_mpa2")] {
+        let s = summary(case);
+        assert_eq!(s["status"], "Optimal", "{case}");
+        let objective = s["objective"].as_f64().unwrap();
+        let reported = s["muscle_quantities"]["sum"][quantity].as_f64().unwrap();
+        assert!((objective - reported).abs() < 1e-9 * reported, "{case}: objective {objective} against the reported {quantity} {reported}");
+        if case.starts_with("iact") {
+            iact.push(objective);
+        } else {
+            // Against minimum effort's 1.116 MPa^2 at 90 rpm (docs/cadence-study.md).
+            assert!((objective - 0.790064).abs() < 1e-4, "{case}: {objective}");
+        }
+    }
+    assert!(iact[0] > iact[1] && iact[1] > iact[2], "iACT at 75, 90, 105 rpm: {iact:?}");
+    assert!((iact[1] - 1.079844).abs() < 1e-4, "iACT at 90 rpm: {}", iact[1]);
+}
+
+/// examples/cadence-free.toml's mean-endurance case at 265 W: the free cadence it predicts.
+#[test]
+fn the_endurance_criterion_predicts_a_cadence() {
+    let out = sweep_example("cadence-free.toml", &["--cases", "endurance_265W"]);
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("endurance_265W/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "Optimal");
+    let rpm = s["average_cadence_rpm"].as_f64().unwrap();
+    assert!((rpm - 100.46).abs() < 0.05, "predicted cadence {rpm} rpm");
+    assert!((s["objective"].as_f64().unwrap() - s["muscle_quantities"]["sum"]["mean_endurance_mpa2"].as_f64().unwrap()).abs() < 1e-9);
 }

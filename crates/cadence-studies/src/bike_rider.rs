@@ -56,6 +56,9 @@ pub struct BikeRiderParams {
     pub pedal_spring_stiffness: f64,
     /// Muscles with compliant tendons (normalised tendon force state) instead of rigid.
     pub compliant_tendons: bool,
+    /// Add the adductor magnus (its ischial, hip-extending part) to each leg, the one muscle
+    /// group of Neptune & Hull 1999's set that the nine gait10dof18musc muscles lack.
+    pub adductor_magnus: bool,
     /// Every muscle's activation and deactivation time constants (s), in De Groote et al.
     /// 2016's activation dynamics.
     pub activation_time_constant_s: f64,
@@ -127,6 +130,7 @@ impl Default for BikeRiderParams {
             pedal: PedalConnection::Constraint,
             pedal_spring_stiffness: 1e5,
             compliant_tendons: false,
+            adductor_magnus: false,
             activation_time_constant_s: cadence_model::activation::DEFAULT_ACTIVATION_TIME_CONSTANT,
             deactivation_time_constant_s: cadence_model::activation::DEFAULT_DEACTIVATION_TIME_CONSTANT,
             segments: SegmentSource::Gait10dof18musc,
@@ -406,6 +410,21 @@ const MUSCLES: [MuscleGroup; 9] = [
     },
 ];
 
+/// The adductor magnus's ischial part (`adductor_magnus = true`), from Rajagopal et al. 2016's
+/// `addmagIsch_r` as Moco's example3DWalking model (subject_walk_scaled.osim) has it: its
+/// maximal isometric force, optimal fibre and tendon slack lengths and pennation; its femoral
+/// insertion in the femur frame (at the hip centre in both models); its ischial origin moved
+/// from that model's hip centre to this one's (origin minus hip centre there, plus
+/// `HIP_IN_PELVIS`). Crosses the hip only: a hip extensor in the sagittal plane.
+const ADDUCTOR_MAGNUS: MuscleGroup = MuscleGroup {
+    name: "adductor_magnus",
+    f_max: 597.3,
+    l_opt: 0.1488,
+    l_slack: 0.2061,
+    pennation: 0.1680,
+    points: &[("pelvis", [-0.1091, -0.1241, 0.0451]), ("femur", [0.0050, -0.3778, -0.0344])],
+};
+
 /// Names of the built-in model's coordinates, in order.
 pub const COORDINATES: [&str; 7] =
     ["crank_angle", "hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l"];
@@ -553,19 +572,20 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
     let sm = params.mass_kg / REF_MASS;
     let sf = sm.powf(2.0 / 3.0);
     let knee_extended = knee_at_extension()?;
+    let table: Vec<&MuscleGroup> = MUSCLES.iter().chain(params.adductor_magnus.then_some(&ADDUCTOR_MAGNUS)).collect();
     // The leg bodies' inertial parameters, their geometry factors and the factor of each
     // muscle's fibre and tendon lengths.
     let (segments, geo, fibre_scale): ([Inertial; 5], GeometryScale, Vec<f64>) = match params.de_leva() {
         None => {
             let seg = SEGMENTS.map(|sg| (sg.mass * sm, [sg.com[0] * sl, sg.com[1] * sl, sg.com[2] * sl], sg.inertia.map(|i| i * sm * sl * sl)));
-            (seg, GeometryScale { pelvis: sl, thigh: sl, shank: sl, foot: sl }, vec![sl; MUSCLES.len()])
+            (seg, GeometryScale { pelvis: sl, thigh: sl, shank: sl, foot: sl }, vec![sl; table.len()])
         }
         Some(t) => {
             let (seg, geo) = de_leva_segments(t, params.height_m, params.mass_kg, sl, knee_extended);
             // Optimal fibre and tendon slack lengths keep their share of the musculotendon length
             // in the standing pose, as OpenSim's scale tool keeps them (in its model's pose).
             let unit = GeometryScale { pelvis: 1.0, thigh: 1.0, shank: 1.0, foot: 1.0 };
-            let ratio = MUSCLES.iter().map(|g| length_standing(g.points, &geo, knee_extended) / length_standing(g.points, &unit, knee_extended)).collect();
+            let ratio = table.iter().map(|g| length_standing(g.points, &geo, knee_extended) / length_standing(g.points, &unit, knee_extended)).collect();
             (seg, geo, ratio)
         }
     };
@@ -668,7 +688,7 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
 
     let mut muscles = vec![];
     for (side, suffix) in ["r", "l"].iter().enumerate() {
-        for (g, fl) in MUSCLES.iter().zip(&fibre_scale) {
+        for (g, fl) in table.iter().zip(&fibre_scale) {
             let points = g
                 .points
                 .iter()

@@ -128,3 +128,59 @@ fn metabolic_goal_blocks_match_finite_differences() {
         assert!(eh < 1e-6, "Hessian relative error {eh:e}");
     }
 }
+
+/// Neptune & Hull's criteria as goals (`[task.muscle_criterion]`, effort off) on rigid and
+/// compliant tendons; and the rider with the adductor magnus, its excitation tied to the gluteus
+/// maximus's (`task.excitation_groups`).
+#[test]
+fn muscle_criterion_and_shared_excitation_blocks_match_finite_differences() {
+    use cadence_studies::goals::effort::EffortGoal;
+    use cadence_studies::goals::muscle_criterion::{MuscleCriterionGoal, MuscleCriterionKind};
+    for quantity in [MuscleCriterionKind::IntegratedActivation, MuscleCriterionKind::MeanStress, MuscleCriterionKind::MeanEndurance] {
+        let task = CyclingTask {
+            average_power_w: Some(150.0),
+            effort: EffortGoal { weight: 0.0, ..Default::default() },
+            muscle_criterion: Some(MuscleCriterionGoal { quantity, weight: 2.0, integral: None }),
+            ..Default::default()
+        };
+        check(BikeRiderParams::default(), task.clone(), Scheme::Trapezoidal);
+        check(BikeRiderParams { compliant_tendons: true, ..Default::default() }, task, Scheme::HermiteSimpson);
+    }
+    let params = BikeRiderParams { adductor_magnus: true, ..Default::default() };
+    let groups = vec![vec!["glut_max_r".to_string(), "adductor_magnus_r".into()], vec!["glut_max_l".into(), "adductor_magnus_l".into()]];
+    let task = CyclingTask { average_power_w: Some(150.0), excitation_groups: groups, ..Default::default() };
+    check(params, task, Scheme::HermiteSimpson);
+}
+
+/// The criterion's value is the summed quantity the outputs report (summary.json's
+/// `muscle_quantities.sum`), times its weight, on a trajectory off the guess; iACT is the
+/// integral (the mean times the duration), the others the time averages.
+#[test]
+fn muscle_criterion_is_the_reported_quantity() {
+    use cadence_nlp::Nlp;
+    use cadence_studies::goals::effort::EffortGoal;
+    use cadence_studies::goals::muscle_criterion::{MuscleCriterionGoal, MuscleCriterionKind};
+    for params in [BikeRiderParams::default(), BikeRiderParams { compliant_tendons: true, ..Default::default() }] {
+        for quantity in [MuscleCriterionKind::IntegratedActivation, MuscleCriterionKind::MeanStress, MuscleCriterionKind::MeanEndurance] {
+            let task = CyclingTask {
+                effort: EffortGoal { weight: 0.0, ..Default::default() },
+                muscle_criterion: Some(MuscleCriterionGoal { quantity, weight: 3.0, integral: None }),
+                ..Default::default()
+            };
+            let cp = cycling::build_rider(&params, &task).unwrap();
+            let scheme = Scheme::HermiteSimpson;
+            let tr = transcribe(&cp.problem, scheme, 7, &cp.guess).unwrap();
+            let x: Vec<f64> = tr.nlp.x0.iter().enumerate().map(|(i, v)| v + 0.003 * (((i * 37) % 13) as f64 - 6.5) / 6.5).collect();
+            let objective = tr.nlp.objective(&x).unwrap();
+            let traj = tr.trajectory(&x);
+            let sum = cp.outputs(&traj, scheme, |p| tr.is_mesh_point(p)).muscle_quantities.sum;
+            let reported = match quantity {
+                MuscleCriterionKind::IntegratedActivation => sum.integrated_activation_s,
+                MuscleCriterionKind::MeanStress => sum.mean_stress_mpa,
+                MuscleCriterionKind::MeanEndurance => sum.mean_endurance_mpa2,
+            };
+            assert!(reported > 0.0);
+            assert!((objective - 3.0 * reported).abs() < 1e-12 * objective.abs(), "{quantity:?}: objective {objective} against 3 x {reported}");
+        }
+    }
+}

@@ -378,5 +378,21 @@ pub fn trajectory_from_files(
             }
         }
     }
+    // A file that names a derived variable exactly as the problem does (Cadence's own
+    // states.sto and controls.sto: accelerations, multipliers, tendon forces and their rates)
+    // gives it directly: the derivation above leaves out the crank load, so a solution read back
+    // would start far from its own equations of motion.
+    for (table, file, specs, values, key) in
+        [(&states_t, states_file, &problem.states, &mut states, "task.guess.states"), (&controls_t, controls_file, &problem.controls, &mut controls, "task.guess.controls")]
+    {
+        for (i, spec) in specs.iter().enumerate() {
+            if let Some(col) = table.column(&spec.name) {
+                finite(key, file, &spec.name, col, &table.time)?;
+                for (k, &t) in time.iter().enumerate() {
+                    values[k][i] = interp(&table.time, col, t);
+                }
+            }
+        }
+    }
     Ok(Trajectory::for_problem(problem, time, states, controls))
 }

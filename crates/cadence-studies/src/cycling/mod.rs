@@ -18,6 +18,8 @@ use crate::formulation::{self, TaskActuator, ExplicitOptions, ImplicitOptions, V
 use crate::goals::average_power::add_average_power;
 use crate::goals::effort::EffortGoal;
 use crate::goals::metabolics::{MetabolicGoal, MetabolicsSpec};
+use crate::goals::muscle_criterion::MuscleCriterionGoal;
+use crate::goals::shared_excitation::{add_shared_excitations, resolve_groups};
 use crate::goals::outputs::{angle_unit, resolve};
 use crate::goals::periodic::add_periodic;
 use crate::goals::tracking::{tracking_cost, TrackingBlock, TrackingGoal};
@@ -153,6 +155,11 @@ pub struct CyclingTask {
     pub metabolics: Option<MetabolicsSpec>,
     /// Minimise the smoothed metabolic rate (`[task.metabolic]`).
     pub metabolic: Option<MetabolicGoal>,
+    /// Minimise one of Neptune & Hull's summed muscle quantities (`[task.muscle_criterion]`).
+    pub muscle_criterion: Option<MuscleCriterionGoal>,
+    /// Muscles driven by one excitation (`[["glut_max_r", "adductor_magnus_r"], ...]`): each
+    /// group's first muscle's.
+    pub excitation_groups: Vec<Vec<String>>,
 }
 
 impl Default for CyclingTask {
@@ -179,6 +186,8 @@ impl Default for CyclingTask {
             guess: GuessSpec::default(),
             metabolics: None,
             metabolic: None,
+            muscle_criterion: None,
+            excitation_groups: vec![],
         }
     }
 }
@@ -222,6 +231,9 @@ impl CyclingTask {
         check_range("task.crank_start_rad", self.crank_start_rad, -100.0, 100.0)?;
         self.effort.validate()?;
         if let Some(g) = &self.metabolic {
+            g.validate()?;
+        }
+        if let Some(g) = &self.muscle_criterion {
             g.validate()?;
         }
         if self.accelerations.is_some() && self.formulation != FormulationChoice::Explicit {
@@ -413,6 +425,11 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
         let mass = crate::goals::metabolics::body_mass(&model, rider.as_ref());
         warnings.extend(goal.add_to(&mut problem, &model, &vars, mass)?);
     }
+    if let Some(goal) = &task.muscle_criterion {
+        goal.add_to(&mut problem, &model, &vars)?;
+    }
+    let groups = resolve_groups(&model, &task.excitation_groups)?;
+    let followers = add_shared_excitations(&mut problem, &model, &vars, &groups);
 
     // Periodicity: states return to their start, the crank `revolutions` turns further. A
     // motor-held crank and a locked coordinate are periodic through their bounds already (rows
@@ -430,7 +447,8 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     if task.periodic_controls {
         // Only the excitations: every other control (accelerations, muscle generalised forces,
         // multipliers, tendon-force rates) is fixed by the states and excitations at a node.
-        periodic.extend(vars.e.iter().map(|&c| (VarRef::Control(c), 0.0)));
+        // A follower's excitation is periodic through its leader's.
+        periodic.extend(vars.e.iter().filter(|c| !followers.contains(c)).map(|&c| (VarRef::Control(c), 0.0)));
     }
     add_periodic(&mut problem, &periodic);
 

@@ -121,6 +121,13 @@ pub fn describe_task(cp: &CyclingProblem) -> String {
     if let Some(g) = t.metabolic.as_ref().filter(|g| g.weight != 0.0) {
         s.push_str(&format!(", minimise {} x integral of the smoothed Bhargava 2004 metabolic rate (W/kg)", g.weight));
     }
+    if let Some(g) = t.muscle_criterion.as_ref().filter(|g| g.weight != 0.0) {
+        s.push_str(&format!(", minimise {} x {}", g.weight, g.describe()));
+    }
+    if !t.excitation_groups.is_empty() {
+        let groups: Vec<String> = t.excitation_groups.iter().map(|g| g.join(" + ")).collect();
+        s.push_str(&format!(", one excitation for each of {}", groups.join(", ")));
+    }
     if let Some(p) = t.average_power_w {
         s.push_str(&format!(", average crank power {p} W"));
     }
