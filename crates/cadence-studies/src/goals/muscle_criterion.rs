@@ -94,9 +94,9 @@ impl VectorFn for MuscleStressBlock {
                 m.rigid(x[2 * n], l, v).tendon_force / T::cst(m.max_isometric_force())
             }
             TendonState::FiberLength => {
-                // The tension depends on the lengths only: speeds, activation are placeholders.
-                let zeros = vec![T::zero(); n];
-                let (l, _) = path_length_and_speed(mb, m, &self.mask, &self.coords, &x[..n], &zeros);
+                // The tension depends on the lengths only: the speed computed from the
+                // coordinates passed as speeds is not used, activation is a placeholder.
+                let (l, _) = path_length_and_speed(mb, m, &self.mask, &self.coords, &x[..n], &x[..n]);
                 m.fiber_length_explicit(T::cst(1.0), l, T::zero(), x[n]).tendon_force / T::cst(m.max_isometric_force())
             }
         };
