@@ -156,3 +156,30 @@ fn the_endurance_criterion_predicts_a_cadence() {
     assert!((rpm - 100.46).abs() < 0.05, "predicted cadence {rpm} rpm");
     assert!((s["objective"].as_f64().unwrap() - s["muscle_quantities"]["sum"]["mean_endurance_mpa2"].as_f64().unwrap()).abs() < 1e-9);
 }
+
+/// examples/cadence-blocks.toml at 90 rpm: block excitations converge; every muscle has its
+/// block in summary.json (onset and offset within a revolution, the duration within the range
+/// allowed, the magnitude within its own), the excitations follow their blocks (largest
+/// deviation as docs/cadence-study.md reports), and the effort is above free excitations'
+/// optimum (0.1371 in cadence-study.toml): blocks are a restriction.
+#[test]
+fn block_excitations_at_90_rpm() {
+    let out = sweep_example("cadence-blocks.toml", &["--cases", "90rpm"]);
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("90rpm/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "Optimal");
+    let blocks = s["block_excitations"].as_object().expect("summary.json's block_excitations");
+    assert_eq!(blocks.len(), 18);
+    let mut worst: f64 = 0.0;
+    for (muscle, b) in blocks {
+        let num = |k: &str| b[k].as_f64().unwrap();
+        assert!((0.0..360.0).contains(&num("onset_deg")) && (0.0..360.0).contains(&num("offset_deg")), "{muscle}: {b}");
+        assert!(num("duration_deg") >= 20.0 - 1e-9 && num("duration_deg") <= 340.0 + 1e-9, "{muscle}: {b}");
+        assert!((num("onset_deg") + num("duration_deg") - num("offset_deg")).rem_euclid(360.0).min(360.0 - (num("onset_deg") + num("duration_deg") - num("offset_deg")).rem_euclid(360.0)) < 1e-9);
+        assert!(num("magnitude") >= 0.05 - 1e-9 && num("magnitude") <= 1.0 + 1e-9, "{muscle}: {b}");
+        worst = worst.max(num("largest_deviation"));
+    }
+    assert!(worst < 0.01, "an excitation strays {worst} from its block");
+    let effort = s["term_groups"]["effort"].as_f64().unwrap();
+    assert!(effort > 0.1371 && (effort - 0.226788).abs() < 1e-4, "effort {effort}");
+    println!("largest deviation from a block: {worst:.2e}");
+}

@@ -184,3 +184,13 @@ fn muscle_criterion_is_the_reported_quantity() {
         }
     }
 }
+
+/// `[task.block_excitations]`: the block penalty (effort on) against finite differences, on
+/// both schemes.
+#[test]
+fn block_excitation_blocks_match_finite_differences() {
+    use cadence_studies::goals::block_excitation::BlockExcitations;
+    let task = CyclingTask { average_power_w: Some(150.0), block_excitations: Some(BlockExcitations { steepness: 3.0, ..Default::default() }), ..Default::default() };
+    check(BikeRiderParams::default(), task.clone(), Scheme::Trapezoidal);
+    check(BikeRiderParams::default(), task, Scheme::HermiteSimpson);
+}

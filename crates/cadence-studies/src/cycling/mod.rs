@@ -19,6 +19,7 @@ use crate::goals::average_power::add_average_power;
 use crate::goals::effort::EffortGoal;
 use crate::goals::metabolics::{MetabolicGoal, MetabolicsSpec};
 use crate::goals::muscle_criterion::MuscleCriterionGoal;
+use crate::goals::block_excitation::{BlockExcitations, BlockLayout};
 use crate::goals::shared_excitation::{add_shared_excitations, resolve_groups};
 use crate::goals::outputs::{angle_unit, resolve};
 use crate::goals::periodic::add_periodic;
@@ -160,6 +161,9 @@ pub struct CyclingTask {
     /// Muscles driven by one excitation (`[["glut_max_r", "adductor_magnus_r"], ...]`): each
     /// group's first muscle's.
     pub excitation_groups: Vec<Vec<String>>,
+    /// Each excitation (each group's, with `excitation_groups`) one smoothed block per
+    /// revolution: onset, offset and magnitude as parameters (`[task.block_excitations]`).
+    pub block_excitations: Option<BlockExcitations>,
 }
 
 impl Default for CyclingTask {
@@ -188,6 +192,7 @@ impl Default for CyclingTask {
             metabolic: None,
             muscle_criterion: None,
             excitation_groups: vec![],
+            block_excitations: None,
         }
     }
 }
@@ -235,6 +240,12 @@ impl CyclingTask {
         }
         if let Some(g) = &self.muscle_criterion {
             g.validate()?;
+        }
+        if let Some(b) = &self.block_excitations {
+            b.validate()?;
+            if self.revolutions.fract() != 0.0 {
+                return Err(format!("task.block_excitations: a block repeats every revolution, so task.revolutions must be a whole number (got {})", self.revolutions));
+            }
         }
         if self.accelerations.is_some() && self.formulation != FormulationChoice::Explicit {
             return Err("task.accelerations applies to task.formulation = \"explicit\" only".into());
@@ -310,6 +321,8 @@ pub struct CyclingProblem {
     pub warnings: Vec<String>,
     /// The metabolics probe `[task.metabolics]` resolved to.
     pub metabolics: Option<crate::goals::metabolics::ResolvedMetabolics>,
+    /// The block excitations' parameters, with `[task.block_excitations]`.
+    pub blocks: Option<BlockLayout>,
 }
 
 /// Glob match: `*` any run of characters, `?` exactly one.
@@ -430,6 +443,14 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
     }
     let groups = resolve_groups(&model, &task.excitation_groups)?;
     let followers = add_shared_excitations(&mut problem, &model, &vars, &groups);
+    if task.block_excitations.is_some() && model.muscles.is_empty() {
+        return Err("task.block_excitations: the model has no muscles".into());
+    }
+    // Blocks drive every excitation that is not a follower's.
+    let blocks = task.block_excitations.as_ref().map(|b| {
+        let driven: Vec<usize> = (0..model.muscles.len()).filter(|&m| !followers.contains(&vars.e[m])).collect();
+        b.add_to(&mut problem, &model, &vars, &driven, vars.q[crank])
+    });
 
     // Periodicity: states return to their start, the crank `revolutions` turns further. A
     // motor-held crank and a locked coordinate are periodic through their bounds already (rows
@@ -444,7 +465,9 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
             periodic.push((VarRef::State(i), if i == vars.q[crank] { sweep } else { 0.0 }));
         }
     }
-    if task.periodic_controls {
+    // Block excitations repeat with the crank angle, which is periodic, and the excitations
+    // follow their blocks: no periodicity rows of their own.
+    if task.periodic_controls && blocks.is_none() {
         // Only the excitations: every other control (accelerations, muscle generalised forces,
         // multipliers, tendon-force rates) is fixed by the states and excitations at a node.
         // A follower's excitation is periodic through its leader's.
@@ -466,8 +489,11 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
         problem.costs.push(cost);
         tracked.push(Tracked { goal: g.clone(), block: Arc::new(TrackingBlock { model: model.clone(), kind }), inputs, reference });
     }
-    let mut cp = CyclingProblem { model, osim, rider, vars, problem, guess: Trajectory::default(), task: task.clone(), crank, tracked, warnings, metabolics };
+    let mut cp = CyclingProblem { model, osim, rider, vars, problem, guess: Trajectory::default(), task: task.clone(), crank, tracked, warnings, metabolics, blocks };
     cp.guess = guess::initial_guess(&cp)?;
+    if let Some(b) = &cp.blocks {
+        b.fit_guess(&cp.problem, &cp.vars, &mut cp.guess);
+    }
     Ok(cp)
 }
 

@@ -34,6 +34,9 @@ pub struct CyclingOutputs {
     pub metabolics: Option<MetabolicsSummary>,
     /// Neptune & Hull's activation, force, stress and endurance measures per muscle and summed.
     pub muscle_quantities: MuscleQuantities,
+    /// Each block-driven muscle's onset, offset and magnitude (empty without
+    /// `[task.block_excitations]`).
+    pub block_excitations: std::collections::BTreeMap<String, crate::goals::block_excitation::BlockSummary>,
 }
 
 /// Passive fibre force above this many times the maximal isometric force is warned about: the
@@ -211,6 +214,7 @@ impl CyclingProblem {
             .map(|(m, muscle)| (muscle.name.clone(), std::mem::take(&mut activation[m]), std::mem::take(&mut muscle_force[m]), muscle.max_isometric_force()))
             .collect();
         let muscle_quantities = MuscleQuantities::new(&per_muscle, scheme, duration);
-        CyclingOutputs { labels, rows, fits, average_power_w, average_cadence_rpm, warnings, metabolics, muscle_quantities }
+        let block_excitations = self.blocks.as_ref().map(|b| b.summary(model, &self.vars, traj)).unwrap_or_default();
+        CyclingOutputs { labels, rows, fits, average_power_w, average_cadence_rpm, warnings, metabolics, muscle_quantities, block_excitations }
     }
 }

@@ -124,6 +124,9 @@ pub fn describe_task(cp: &CyclingProblem) -> String {
     if let Some(g) = t.muscle_criterion.as_ref().filter(|g| g.weight != 0.0) {
         s.push_str(&format!(", minimise {} x {}", g.weight, g.describe()));
     }
+    if let Some(b) = &t.block_excitations {
+        s.push_str(&format!(", block excitations (steepness {}, penalty weight {})", b.steepness, b.weight));
+    }
     if !t.excitation_groups.is_empty() {
         let groups: Vec<String> = t.excitation_groups.iter().map(|g| g.join(" + ")).collect();
         s.push_str(&format!(", one excitation for each of {}", groups.join(", ")));

@@ -99,6 +99,10 @@ pub struct Summary {
     /// Neptune & Hull (1999)'s nine measures per muscle and summed over the muscles
     /// (`cycling::muscle_quantities`).
     pub muscle_quantities: crate::cycling::muscle_quantities::MuscleQuantities,
+    /// With `[task.block_excitations]`: each block-driven muscle's onset and offset crank angle
+    /// (deg) and magnitude.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub block_excitations: BTreeMap<String, crate::goals::block_excitation::BlockSummary>,
     /// Each rotational coordinate's lowest and highest value over the solution's points (deg).
     pub joint_angle_ranges_deg: BTreeMap<String, [f64; 2]>,
     /// The built-in rider's saddle and knee flexion (`null` for an OpenSim model).
@@ -240,6 +244,7 @@ pub fn summary(study: &LoadedStudy, r: &RunResult, case: Option<&CaseInfo>, file
         metabolics: r.outputs.metabolics.clone(),
         rider: rider_summary(r, &ranges),
         muscle_quantities: r.outputs.muscle_quantities.clone(),
+        block_excitations: r.outputs.block_excitations.clone(),
         joint_angle_ranges_deg: ranges,
         max_violation: sol.max_violation,
         worst_constraint: sol.worst_constraint.clone(),
