@@ -204,6 +204,52 @@ pub fn trends_html(header: &[String], rows: &[Vec<String>]) -> String {
     format!("<h2>Trends over {}</h2><div class=\"plots\">{plots}</div>", esc(&header[key]))
 }
 
+/// Each `[[report.published]]` entry as a table: per case it names, Cadence's value of the
+/// column and the published one, and with `normalise_to` both divided by that case's. A column
+/// results.csv lacks is said so in the table.
+pub fn published_html(published: &[cadence_studies::study::PublishedValues], header: &[String], rows: &[Vec<String>]) -> String {
+    if published.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from("<h2>Published values</h2>");
+    for p in published {
+        out.push_str(&format!("<h3>{} ({})</h3>", esc(&p.column), esc(&p.source)));
+        if let Some(n) = &p.note {
+            out.push_str(&format!("<p>{}</p>", esc(n)));
+        }
+        let Some(col) = header.iter().position(|h| h == &p.column) else {
+            out.push_str(&format!("<p><b>results.csv has no column {}</b>: nothing to compare.</p>", esc(&p.column)));
+            continue;
+        };
+        let ours = |case: &str| rows.iter().find(|r| r[0] == case).and_then(|r| r[col].parse::<f64>().ok());
+        let base = p.normalise_to.as_ref().map(|n| (ours(n), p.values[n]));
+        out.push_str("<table><tr><th>case</th><th>Cadence</th><th>published</th>");
+        if let Some(n) = &p.normalise_to {
+            out.push_str(&format!("<th>Cadence / {0}</th><th>published / {0}</th>", esc(n)));
+        }
+        out.push_str("</tr>");
+        // In the sweep's case order, then any case not among the results.
+        let mut order: Vec<&String> = rows.iter().filter_map(|r| p.values.get_key_value(&r[0]).map(|(k, _)| k)).collect();
+        order.extend(p.values.keys().filter(|k| !order.contains(k)).collect::<Vec<_>>());
+        for case in order {
+            let v = &p.values[case];
+            let c = ours(case);
+            let cell = |x: Option<f64>| x.map_or("not solved".to_string(), |x| format!("{x:.4}"));
+            out.push_str(&format!("<tr><td>{}</td><td>{}</td><td>{}</td>", esc(case), cell(c), format_args!("{v:.4}")));
+            if let Some((b_ours, b_pub)) = base {
+                let ratio = match (c, b_ours) {
+                    (Some(c), Some(b)) if b != 0.0 => Some(c / b),
+                    _ => None,
+                };
+                out.push_str(&format!("<td>{}</td><td>{:.3}</td>", ratio.map_or("not solved".to_string(), |r| format!("{r:.3}")), v / b_pub));
+            }
+            out.push_str("</tr>");
+        }
+        out.push_str("</table>");
+    }
+    out
+}
+
 /// A cell's number: four significant digits or so.
 fn fmt(v: f64) -> String {
     let a = v.abs();

@@ -410,6 +410,7 @@ fn write_results(base: &LoadedStudy, root: &Path, merged: &sweep::Merged, name_m
     // read back from its folder.
     let mut body = crate::grid_map::maps_html(&merged.header, &merged.rows);
     body.push_str(&crate::grid_map::trends_html(&merged.header, &merged.rows));
+    body.push_str(&crate::grid_map::published_html(&base.study.report.published, &merged.header, &merged.rows));
     body.push_str(&report::table(&merged.header, &merged.rows));
     if !merged.missing.is_empty() {
         body.push_str("<h2>Missing cases</h2><ul>");

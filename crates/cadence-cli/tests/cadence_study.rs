@@ -100,6 +100,12 @@ fn three_cadences_at_265_w_with_neptune_and_hull_measures() {
     for m in ["metabolic_rate_w", "sum_mean_activation", "sum_mean_endurance_mpa2"] {
         assert!(report.contains(&format!("<title>{m}</title>")), "the trend plot lacks {m}");
     }
+    // Their published summed average activation beside Cadence's ([[report.published]]), in the
+    // cases' order, with both trends normalised to 90 rpm.
+    let published = &report[report.find("<h2>Published values</h2>").expect("no published values")..];
+    assert!(published.contains("<th>Cadence / 90rpm</th><th>published / 90rpm</th>"), "{published}");
+    assert!(published.contains("<tr><td>75rpm</td><td>2.3619</td><td>5.8400</td><td>1.003</td><td>1.275</td></tr>"), "{published}");
+    assert!(published.find(">75rpm<") < published.find(">90rpm<") && published.find(">90rpm<") < published.find(">105rpm<"));
 }
 
 /// examples/cadence-free.toml's minimum-effort case at 265 W: the cadence is a variable; the solve

@@ -494,6 +494,27 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
     if r.overlay_label.is_some() && r.overlay_states.is_none() && r.overlay_grf.is_none() {
         return Err(("report.overlay_label".into(), "report.overlay_label names an overlay: give report.overlay_states and report.overlay_controls".into()));
     }
+    for (i, p) in r.published.iter().enumerate() {
+        let key = format!("report.published[{i}]");
+        if p.column.is_empty() || p.values.is_empty() {
+            return Err((key, "a published entry needs column (a results.csv column) and values (case name -> value)".into()));
+        }
+        // (A sweep's case is checked as a study of its own, without the case list.)
+        let names: Vec<&str> = study.sweep.cases.iter().map(|c| c.name.as_str()).collect();
+        for case in p.values.keys().chain(p.normalise_to.iter()) {
+            if !names.is_empty() && !names.contains(&case.as_str()) {
+                return Err((key, format!("'{case}' is not a case of this sweep (its cases: {})", names.join(", "))));
+            }
+        }
+        if let Some((case, v)) = p.values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err((key, format!("the value for '{case}' is {v}: expected a number")));
+        }
+        if let Some(n) = &p.normalise_to {
+            if p.values.get(n).is_none_or(|v| *v == 0.0) {
+                return Err((key, format!("normalise_to = '{n}' needs a nonzero published value for that case")));
+            }
+        }
+    }
     let mu = study.sweep.warm_start_mu_init;
     if !(mu > 0.0 && mu <= 1e3) {
         return Err(("sweep.warm_start_mu_init".into(), format!("sweep.warm_start_mu_init = {mu} is out of range: expected a number in (0, 1000]")));
@@ -734,6 +755,17 @@ mod tests {
         assert_eq!((e.line, e.column), (Some(2), Some(15)));
         let e = err("[model]\nkind = \"osim\"\nfile = 3\n");
         assert_eq!(e.key.as_deref(), Some("model.file"), "{e}");
+    }
+
+    /// `[[report.published]]` names cases of the sweep and a nonzero value to normalise to.
+    #[test]
+    fn published_values_name_cases_of_the_sweep() {
+        let cases = "[[sweep.cases]]\nname = \"a\"\nset = { \"mesh.nodes\" = 11 }\n[[sweep.cases]]\nname = \"b\"\nset = { \"mesh.nodes\" = 13 }\n";
+        let e = err(&format!("[[report.published]]\nsource = \"x\"\ncolumn = \"objective\"\nvalues = {{ a = 1.0, c = 2.0 }}\n{cases}"));
+        assert_eq!(e.key.as_deref(), Some("report.published[0]"), "{e}");
+        assert!(e.message.contains("'c' is not a case of this sweep (its cases: a, b)"), "{e}");
+        let e = err(&format!("[[report.published]]\nsource = \"x\"\ncolumn = \"objective\"\nvalues = {{ a = 0.0, b = 2.0 }}\nnormalise_to = \"a\"\n{cases}"));
+        assert!(e.message.contains("normalise_to = 'a' needs a nonzero published value"), "{e}");
     }
 
     #[test]

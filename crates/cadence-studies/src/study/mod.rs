@@ -105,6 +105,28 @@ pub struct ReportSpec {
     /// Gait tasks: ground reaction forces to overlay (`ground_force_<foot>_vx`, `_vy` columns, as
     /// OpenSim's `createExternalLoadsTableForGait` writes them).
     pub overlay_grf: Option<PathBuf>,
+    /// Published values to set beside a sweep's results (`[[report.published]]`).
+    pub published: Vec<PublishedValues>,
+}
+
+/// `[[report.published]]`: a study's published values of one results.csv column, by case, which
+/// a sweep's report.html tables beside Cadence's (each also divided by its value at `normalise_to`
+/// when given).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PublishedValues {
+    /// Where the values come from (a citation).
+    pub source: String,
+    /// The results.csv column they are comparable with (`sum_mean_activation`, ...).
+    pub column: String,
+    /// Case name -> the published value.
+    pub values: std::collections::BTreeMap<String, f64>,
+    /// A case both are divided by (the published trend's reference, for example 90 rpm).
+    #[serde(default)]
+    pub normalise_to: Option<String>,
+    /// What the published number is, where it differs from Cadence's (a short note).
+    #[serde(default)]
+    pub note: Option<String>,
 }
 
 /// `[sweep]`: cases run by `cadence sweep`, each the base study with some keys changed: the
