@@ -250,6 +250,29 @@ pub fn published_html(published: &[cadence_studies::study::PublishedValues], hea
     out
 }
 
+/// Neptune & Hull's nine measures per muscle and summed (summary.json's `muscle_quantities`),
+/// one table per finished case that has them (cycling studies).
+pub fn muscle_quantities_html(cases: &[(String, serde_json::Value)]) -> String {
+    let names = cadence_studies::cycling::muscle_quantities::Quantities::NAMES;
+    let mut out = String::new();
+    for (case, summary) in cases {
+        let mq = &summary["muscle_quantities"];
+        let Some(muscles) = mq["muscles"].as_object().filter(|m| !m.is_empty()) else { continue };
+        let header: Vec<String> = std::iter::once("muscle".to_string()).chain(names.iter().map(|n| n.to_string())).collect();
+        let row = |label: &str, q: &serde_json::Value| -> Vec<String> {
+            std::iter::once(label.to_string()).chain(names.iter().map(|n| q[*n].as_f64().map_or(String::new(), |v| format!("{v:.4}")))).collect()
+        };
+        let mut rows: Vec<Vec<String>> = muscles.iter().map(|(m, q)| row(m, q)).collect();
+        rows.push(row("sum", &mq["sum"]));
+        out.push_str(&format!("<h3>{}</h3>", esc(case)));
+        out.push_str(&crate::report::table(&header, &rows));
+    }
+    if out.is_empty() {
+        return out;
+    }
+    format!("<h2>Muscle measures per case (Neptune &amp; Hull 1999)</h2>{out}")
+}
+
 /// A cell's number: four significant digits or so.
 fn fmt(v: f64) -> String {
     let a = v.abs();

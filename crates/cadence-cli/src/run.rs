@@ -411,6 +411,8 @@ fn write_results(base: &LoadedStudy, root: &Path, merged: &sweep::Merged, name_m
     let mut body = crate::grid_map::maps_html(&merged.header, &merged.rows);
     body.push_str(&crate::grid_map::trends_html(&merged.header, &merged.rows));
     body.push_str(&crate::grid_map::published_html(&base.study.report.published, &merged.header, &merged.rows));
+    let summaries: Vec<(String, serde_json::Value)> = merged.present.iter().map(|c| (c.name.clone(), c.summary.clone())).collect();
+    let per_muscle = crate::grid_map::muscle_quantities_html(&summaries);
     body.push_str(&report::table(&merged.header, &merged.rows));
     if !merged.missing.is_empty() {
         body.push_str("<h2>Missing cases</h2><ul>");
@@ -419,6 +421,7 @@ fn write_results(base: &LoadedStudy, root: &Path, merged: &sweep::Merged, name_m
         }
         body.push_str("</ul>");
     }
+    body.push_str(&per_muscle);
     let ok: Vec<&sweep::results::MergedCase> = merged.present.iter().filter(|c| c.summary["success"] == true).collect();
     let mut read = vec![];
     for c in &ok {

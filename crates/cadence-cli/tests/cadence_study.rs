@@ -100,6 +100,12 @@ fn three_cadences_at_265_w_with_neptune_and_hull_measures() {
     for m in ["metabolic_rate_w", "sum_mean_activation", "sum_mean_endurance_mpa2"] {
         assert!(report.contains(&format!("<title>{m}</title>")), "the trend plot lacks {m}");
     }
+    // The nine measures per muscle and summed, a table per case.
+    let per_muscle = &report[report.find("<h2>Muscle measures per case").expect("no per-muscle tables")..];
+    for case in ["75rpm", "90rpm", "105rpm"] {
+        let table = &per_muscle[per_muscle.find(&format!("<h3>{case}</h3>")).unwrap_or_else(|| panic!("no table for {case}"))..];
+        assert!(table.contains("<td>vasti_r</td>") && table.contains("<td>sum</td>"), "{case}");
+    }
     // Their published summed average activation beside Cadence's ([[report.published]]), in the
     // cases' order, with both trends normalised to 90 rpm.
     let published = &report[report.find("<h2>Published values</h2>").expect("no published values")..];
