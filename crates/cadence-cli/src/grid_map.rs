@@ -48,8 +48,8 @@ fn grid_axes(header: &[String], rows: &[Vec<String>]) -> Option<(usize, usize)> 
 }
 
 /// Sorted distinct values (grid steps that differ in their last bits count as one).
-fn levels(rows: &[Vec<String>], col: usize) -> Vec<f64> {
-    let mut v: Vec<f64> = rows.iter().filter_map(|r| r[col].parse().ok()).collect();
+fn levels<'a>(rows: impl IntoIterator<Item = &'a Vec<String>>, col: usize) -> Vec<f64> {
+    let mut v: Vec<f64> = rows.into_iter().filter_map(|r| r[col].parse().ok()).collect();
     v.sort_by(f64::total_cmp);
     v.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
     v
@@ -174,8 +174,7 @@ pub fn trends_html(header: &[String], rows: &[Vec<String>]) -> String {
     for (setting, members) in &groups {
         let mut ok: Vec<&Vec<String>> = members.iter().copied().filter(|r| r[status] == "Optimal" || r[status] == "Acceptable").collect();
         ok.sort_by(|a, b| a[key].parse::<f64>().unwrap_or(f64::NAN).total_cmp(&b[key].parse::<f64>().unwrap_or(f64::NAN)));
-        let all: Vec<Vec<String>> = members.iter().map(|r| (*r).clone()).collect();
-        if ok.len() < 3 || levels(&all, key).len() < 3 {
+        if ok.len() < 3 || levels(members.iter().copied(), key).len() < 3 {
             continue;
         }
         let middle = ok.len() / 2;
