@@ -4,6 +4,7 @@ format (sample,quantity,name,index,value; values as Python reprs) and the comman
 import csv
 import os
 import sys
+import tempfile
 
 import opensim as osim
 
@@ -20,6 +21,18 @@ SHARED_MODELS = [
     ("gait10dof18musc", os.path.join(SHARED, "opensim-models", "gait10dof18musc.osim")),
     ("subject01_metabolics", os.path.join(SHARED, "opensim-models", "subject01_metabolics.osim")),
 ]
+
+
+def write_as_opensim(text, out):
+    """Write the model XML `text` as OpenSim 4.6 reads and prints it back, so that a fixture
+    model is OpenSim's own file."""
+    with tempfile.TemporaryDirectory() as d:
+        draft = os.path.join(d, os.path.basename(out))
+        with open(draft, "w") as f:
+            f.write(text)
+        model = osim.Model(draft)
+        model.initSystem()
+        model.printToXML(out)
 
 
 def write_fixture(out, rows):

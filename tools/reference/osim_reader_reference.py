@@ -57,7 +57,7 @@ import numpy as np
 import opensim as osim
 
 import osim_reference
-from osim_fixture import FIXTURES, SHARED, run, write_fixture
+from osim_fixture import FIXTURES, SHARED, run, write_as_opensim, write_fixture
 
 UPGRADE = os.path.join(FIXTURES, "upgrade2x.osim")
 WALK = os.path.join(SHARED, "moco-examples", "example3DWalking", "subject_walk_scaled.osim")
@@ -200,13 +200,7 @@ def forces4_model():
 </objects></ForceSet>
 </Model></OpenSimDocument>
 """
-    with tempfile.TemporaryDirectory() as d:
-        draft = os.path.join(d, "forces4.osim")
-        with open(draft, "w") as f:
-            f.write(text)
-        model = osim.Model(draft)
-        model.initSystem()
-        model.printToXML(FORCES4)
+    write_as_opensim(text, FORCES4)
 
 
 def forces4(stem, path):

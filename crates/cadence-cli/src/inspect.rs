@@ -188,6 +188,7 @@ pub fn summary(m: &OsimModel) -> String {
             ConstraintKind::CoordinateCoupler(k) => {
                 format!("{} = {} * f({})", coord_name(m, k.dependent), k.scale_factor, coord_name(m, k.independent))
             }
+            ConstraintKind::PointOnLine(l) => format!("point of {} on a line of {}", body_name(m, l.follower_body), body_name(m, l.line_body)),
         };
         let off = if c.enforced { "" } else { "  (not enforced)" };
         let _ = writeln!(o, "  {:<28} {:<24} {what}  (line {}){off}", c.opensim_type, c.name(), c.line);

@@ -56,6 +56,7 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
             f.name()
         ));
     }
+    refuse_holonomic(&model)?;
     let mb = &model.multibody;
     if let Some(c) = mb.coordinates.iter().find(|c| c.locked) {
         return Err(format!(
@@ -156,4 +157,16 @@ pub fn explicit_torque_problem(
     let (prob, mut lay) = explicit_problem(model, duration, &ExplicitOptions { actuators, speed: speed_bound, ..Default::default() })?;
     lay.e = lay.actuator_controls.clone();
     Ok((prob, lay))
+}
+
+/// The forward-dynamics form integrates point constraints only; the others are refused by name.
+fn refuse_holonomic(model: &Model) -> Result<(), String> {
+    match model.holonomic().first() {
+        Some(h) => Err(format!(
+            "{} '{}': the forward-dynamics (explicit) form does not take welds, coordinate couplers or points on lines; the implicit formulation and the explicit one with solved accelerations (task.accelerations = \"solved\") do",
+            h.kind(),
+            h.name()
+        )),
+        None => Ok(()),
+    }
 }

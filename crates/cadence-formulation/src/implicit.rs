@@ -3,11 +3,11 @@
 
 use crate::actuator::TaskActuator;
 use crate::blocks::activation::{ActivationBlock, ActuatorActivationBlock};
-use crate::blocks::constraint::{ConstraintBlock, ConstraintJacobianTransposeBlock};
+use crate::blocks::constraint::{ConstraintBlock, ConstraintJacobianTransposeBlock, ConstraintRef};
 use crate::blocks::inverse_dynamics::InverseDynamicsBlock;
 use crate::blocks::muscle::{muscle_moment_term, path_mask, CompliantMuscleBlock, CompliantMuscleOutput};
 use crate::blocks::passive::PassiveForceBlock;
-use crate::layout::{constraint_coordinates, subtree_groups, VariableLayout};
+use crate::layout::{subtree_groups, VariableLayout};
 use cadence_model::model::Model;
 use cadence_ocp::blocks::{Identity, Scale};
 use cadence_ocp::{DefectCorrection, Duration, Dynamics, PathConstraint, PathPart, Points, Problem, Term, VarRef, VarSpec};
@@ -128,16 +128,20 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             prob.add_control(VarSpec::new(format!("{}_tendon_force_rate", m.name), -bounds.tendon_force_rate, bounds.tendon_force_rate))
         }));
     }
-    for c in &model.constraints {
-        lay.lambda.push(
-            (0..c.len())
-                .map(|d| {
-                    let b = bounds.multiplier / bounds.multiplier_scale;
-                    prob.add_control(VarSpec::new(format!("{}_lambda{d}", c.name), -b, b))
-                })
-                .collect(),
-        );
+    let constraints = ConstraintRef::all(&model);
+    for &r in &constraints {
+        let b = bounds.multiplier / bounds.multiplier_scale;
+        let name = r.name(&model);
+        let lambda = (0..r.len(&model)).map(|d| prob.add_control(VarSpec::new(format!("{name}_lambda{d}"), -b, b))).collect();
+        match r {
+            ConstraintRef::Point(_) => lay.lambda.push(lambda),
+            ConstraintRef::Holonomic(_) => lay.holonomic_lambda.push(lambda),
+        }
     }
+    let multipliers = |r: ConstraintRef| match r {
+        ConstraintRef::Point(k) => lay.lambda[k].clone(),
+        ConstraintRef::Holonomic(k) => lay.holonomic_lambda[k].clone(),
+    };
     for a in &bounds.actuators {
         if a.coordinate >= nq {
             return Err(format!("actuator '{}' drives coordinate index {} which does not exist", a.name, a.coordinate));
@@ -203,13 +207,13 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             ));
         }
     }
-    for (k, c) in model.constraints.iter().enumerate() {
-        let coords = constraint_coordinates(mb, k, &model);
+    for &r in &constraints {
+        let coords = r.coordinates(&model);
         let mut inputs = st(&pick(&coords, &lay.q));
-        inputs.extend(ct(&lay.lambda[k]));
-        let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone() });
+        inputs.extend(ct(&multipliers(r)));
+        let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: r.mask(&model), constraint: r, coords: coords.clone() });
         parts.push(PathPart {
-            term: Term::new(format!("constraint force {}", c.name), block, inputs),
+            term: Term::new(format!("constraint force {}", r.name(&model)), block, inputs),
             rows: coords,
             coef: -bounds.multiplier_scale,
         });
@@ -273,9 +277,9 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
     });
 
     // Constraints with the defect projection.
-    for (k, c) in model.constraints.iter().enumerate() {
-        let coords = constraint_coordinates(mb, k, &model);
-        let nd = c.len();
+    for &r in &constraints {
+        let coords = r.coordinates(&model);
+        let (nd, name) = (r.len(&model), r.name(&model));
         for level in 0..3 {
             let mut inputs = st(&pick(&coords, &lay.q));
             if level >= 1 {
@@ -284,14 +288,14 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             if level >= 2 {
                 inputs.extend(ct(&pick(&coords, &lay.qdd)));
             }
-            let block = Arc::new(ConstraintBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: coords.clone(), level });
+            let block = Arc::new(ConstraintBlock { model: model.clone(), mask: r.mask(&model), constraint: r, coords: coords.clone(), level });
             let points = match (level, bounds.periodic) {
                 (2, _) => Points::All,
                 (_, true) => Points::MeshExceptLast,
                 _ => Points::Mesh,
             };
             prob.path.push(PathConstraint::single(
-                Term::new(format!("{} {}", c.name, ["position", "velocity", "acceleration"][level]), block, inputs),
+                Term::new(format!("{name} {}", ["position", "velocity", "acceleration"][level]), block, inputs),
                 vec![0.0; nd],
                 vec![0.0; nd],
                 points,
@@ -302,13 +306,13 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
         let projected: Vec<usize> = coords.iter().copied().filter(|c| !bounds.unprojected.contains(c)).collect();
         for (which, states) in [("mu", &lay.q), ("nu", &lay.qd)] {
             let slacks: Vec<usize> = (0..nd)
-                .map(|d| prob.add_slack(VarSpec::new(format!("{}_{which}{d}", c.name), -bounds.slack, bounds.slack)))
+                .map(|d| prob.add_slack(VarSpec::new(format!("{name}_{which}{d}"), -bounds.slack, bounds.slack)))
                 .collect();
             let mut inputs = st(&pick(&projected, &lay.q));
             inputs.extend(slacks.iter().map(|&s| VarRef::Slack(s)));
-            let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: mb.body_mask(&[c.body_a, c.body_b]), constraint: k, coords: projected.clone() });
+            let block = Arc::new(ConstraintJacobianTransposeBlock { model: model.clone(), mask: r.mask(&model), constraint: r, coords: projected.clone() });
             prob.corrections.push(DefectCorrection {
-                term: Term::new(format!("{} projection {which}", c.name), block, inputs),
+                term: Term::new(format!("{name} projection {which}"), block, inputs),
                 states: pick(&projected, states),
             });
         }

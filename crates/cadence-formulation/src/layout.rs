@@ -1,7 +1,6 @@
 //! Where the formulation's variables are in the problem, and how the model's coordinates group
 //! into blocks.
 
-use cadence_model::model::Model;
 use cadence_model::multibody::Multibody;
 
 /// Indices of the formulation's variables in the problem.
@@ -17,6 +16,8 @@ pub struct VariableLayout {
     pub dft: Vec<Option<usize>>,
     /// Per constraint, one multiplier control per direction.
     pub lambda: Vec<Vec<usize>>,
+    /// Multipliers of the welds, couplers and points on lines (`Model::holonomic` order).
+    pub holonomic_lambda: Vec<Vec<usize>>,
     /// Constraint force (N) per unit of a multiplier variable.
     pub lambda_scale: f64,
     /// One control per actuator of [`ImplicitOptions::actuators`](crate::ImplicitOptions::actuators).
@@ -28,16 +29,6 @@ pub struct VariableLayout {
     /// Auxiliary control per coordinate holding the muscles' generalised force (explicit
     /// formulation; `None` for coordinates no muscle spans).
     pub muscle_generalized_force: Vec<Option<usize>>,
-}
-
-/// The coordinates that move either body of constraint `k`.
-pub fn constraint_coordinates(mb: &Multibody, k: usize, model: &Model) -> Vec<usize> {
-    let c = &model.constraints[k];
-    let mut v = mb.coordinates_moving(c.body_a);
-    v.extend(mb.coordinates_moving(c.body_b));
-    v.sort_unstable();
-    v.dedup();
-    v
 }
 
 /// Coordinates grouped by the subtree of ground they move: the inverse dynamics of one group does

@@ -22,11 +22,11 @@ pub mod layout;
 
 pub use actuator::TaskActuator;
 pub use blocks::activation::ActivationBlock;
-pub use blocks::constraint::{ConstraintBlock, ConstraintJacobianTransposeBlock};
+pub use blocks::constraint::{ConstraintBlock, ConstraintJacobianTransposeBlock, ConstraintRef};
 pub use blocks::forward_dynamics::ForwardDynamicsBlock;
 pub use blocks::inverse_dynamics::InverseDynamicsBlock;
 pub use blocks::muscle::{CompliantMuscleBlock, CompliantMuscleOutput, MuscleMomentBlock, TendonState};
 pub use blocks::passive::PassiveForceBlock;
 pub use explicit::{explicit_problem, explicit_torque_problem, ExplicitOptions};
 pub use implicit::{explicit_solved_problem, implicit_problem, ImplicitOptions};
-pub use layout::{constraint_coordinates, subtree_groups, VariableLayout};
+pub use layout::{subtree_groups, VariableLayout};

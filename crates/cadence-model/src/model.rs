@@ -3,7 +3,7 @@
 //! shared by every thread of a solve.
 
 use crate::activation::ActivationDynamics;
-use crate::constraint::{CoordinateCoupler, WeldConstraint};
+use crate::constraint::{CoordinateCoupler, Holonomic, PointOnLineConstraint, WeldConstraint};
 use crate::crank::CrankLoad;
 use crate::force::ForceElement;
 use crate::metabolics::Metabolics;
@@ -134,6 +134,8 @@ pub struct Model {
     pub coordinate_couplers: Vec<CoordinateCoupler>,
     /// Frames held together (OpenSim WeldConstraint).
     pub welds: Vec<WeldConstraint>,
+    /// Points held on lines (OpenSim PointOnLineConstraint).
+    pub points_on_lines: Vec<PointOnLineConstraint>,
     /// Metabolic energy models over the muscles (OpenSim's metabolics probes); they compute
     /// outputs and costs and do not act on the dynamics.
     pub metabolics: Vec<Metabolics>,
@@ -170,6 +172,26 @@ impl Model {
         self.crank.as_ref().map_or(0.0, |c| c.load.equivalent_inertia())
     }
 
+    /// The welds, couplers and points on lines, in that order: the constraints that are given
+    /// by their position error alone (see [`Holonomic`]).
+    pub fn holonomic(&self) -> Vec<Holonomic<'_>> {
+        (0..self.holonomic_len()).map(|k| self.holonomic_at(k)).collect()
+    }
+    pub fn holonomic_len(&self) -> usize {
+        self.welds.len() + self.coordinate_couplers.len() + self.points_on_lines.len()
+    }
+    /// Entry `k` of [`Model::holonomic`].
+    pub fn holonomic_at(&self, k: usize) -> Holonomic<'_> {
+        let (nw, nc) = (self.welds.len(), self.coordinate_couplers.len());
+        if k < nw {
+            Holonomic::Weld(&self.welds[k])
+        } else if k < nw + nc {
+            Holonomic::Coupler(&self.coordinate_couplers[k - nw])
+        } else {
+            Holonomic::PointOnLine(&self.points_on_lines[k - nw - nc])
+        }
+    }
+
     /// Check every part against the tree; the message names the part.
     pub fn validate(&self) -> Result<(), String> {
         for m in &self.muscles {
@@ -199,6 +221,9 @@ impl Model {
         }
         for w in &self.welds {
             w.validate(&self.multibody)?;
+        }
+        for c in &self.points_on_lines {
+            c.validate(&self.multibody)?;
         }
         for (i, p) in self.metabolics.iter().enumerate() {
             p.validate(&self.muscles)?;

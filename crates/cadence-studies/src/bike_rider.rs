@@ -753,7 +753,7 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
         crank: Some(Crank { coordinate: 0, load }),
         forces,
         coordinate_couplers: vec![],
-        welds: vec![],
+        welds: vec![], points_on_lines: vec![],
         metabolics: vec![],
     };
     model.validate()?;

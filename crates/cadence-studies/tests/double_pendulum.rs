@@ -44,7 +44,7 @@ fn swing_up_matches_moco() {
         crank: None,
         forces: vec![],
         coordinate_couplers: vec![],
-        welds: vec![],
+        welds: vec![], points_on_lines: vec![],
         metabolics: vec![],
     });
     let acts = (0..2)

@@ -1,7 +1,8 @@
-//! Forward dynamics under holonomic point constraints: accelerations and Lagrange multipliers
-//! from one dense KKT solve.
+//! Forward dynamics under holonomic constraints: accelerations and Lagrange multipliers from one
+//! dense KKT solve.
 
 use super::point_constraint::PointConstraint;
+use crate::constraint::Holonomic;
 use super::rnea::BodyLoad;
 use super::solve_dense::solve_dense;
 use super::tree::Multibody;
@@ -19,6 +20,21 @@ impl Multibody {
         loads: &[BodyLoad<T>],
         constraints: &[PointConstraint],
     ) -> (Vec<T>, Vec<T>) {
+        self.forward_dynamics_with_constraints(q, qd, tau, loads, constraints, &[])
+    }
+
+    /// [`Multibody::forward_dynamics_constrained`] with welds, couplers and points on lines as
+    /// well: their multipliers follow the point constraints' in `lambda`, in the order given,
+    /// each pushing along its position error's gradient (`M qdd = tau - bias + J^T lambda`).
+    pub fn forward_dynamics_with_constraints<T: Real>(
+        &self,
+        q: &[T],
+        qd: &[T],
+        tau: &[T],
+        loads: &[BodyLoad<T>],
+        constraints: &[PointConstraint],
+        holonomic: &[Holonomic],
+    ) -> (Vec<T>, Vec<T>) {
         let n = self.nq();
         let zero = vec![T::zero(); n];
         let k0 = self.kinematics(q, qd, &zero);
@@ -31,6 +47,10 @@ impl Multibody {
             let (rows, acc) = c.jacobian_and_bias(self, &k0);
             jrows.extend(rows);
             jdot_qd.extend(acc);
+        }
+        for h in holonomic {
+            jrows.extend(h.jacobian(self, q));
+            jdot_qd.extend(h.acceleration_error(self, q, qd, &zero));
         }
         let m = jrows.len();
         let dim = n + m;

@@ -1,4 +1,5 @@
-//! The `ConstraintSet`: `WeldConstraint`, `PointConstraint` and `CoordinateCouplerConstraint`.
+//! The `ConstraintSet`: `WeldConstraint`, `PointConstraint`, `CoordinateCouplerConstraint` and
+//! `PointOnLineConstraint`.
 //!
 //! OpenSim 3.x names the bodies (`body_1`, `body_2`) with `location_body_*` /
 //! `orientation_body_*`; 4.x uses `socket_frame1`/`socket_frame2` (weld) or
@@ -12,7 +13,7 @@ use super::report::{Note, Report};
 use super::xml::{set_objects, Xml};
 use super::Dialect;
 use crate::error::Error;
-use cadence_model::constraint::{CoordinateCoupler, WeldConstraint};
+use cadence_model::constraint::{CoordinateCoupler, PointOnLineConstraint, WeldConstraint};
 use cadence_model::multibody::PointConstraint;
 use cadence_model::spatial::{Transform, Vec3};
 
@@ -22,6 +23,7 @@ pub enum ConstraintKind {
     /// Three ground directions (x, y, z), as OpenSim's PointConstraint holds all three.
     Point(PointConstraint),
     CoordinateCoupler(CoordinateCoupler),
+    PointOnLine(PointOnLineConstraint),
 }
 
 #[derive(Clone, Debug)]
@@ -38,6 +40,7 @@ impl OsimConstraint {
             ConstraintKind::Weld(c) => &c.name,
             ConstraintKind::Point(c) => &c.name,
             ConstraintKind::CoordinateCoupler(c) => &c.name,
+            ConstraintKind::PointOnLine(c) => &c.name,
         }
     }
 }
@@ -87,6 +90,27 @@ pub fn read_constraints<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, report: &mut Repo
                     body_b: b2,
                     point_b: f2.apply(&Vec3::zero()).0,
                     directions: vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                })
+            }
+            "PointOnLineConstraint" => {
+                // 4.x sockets `socket_line_body` / `socket_follower_body`; 3.x `line_body` /
+                // `follower_body`. The direction is normalised, as Simbody's UnitVec3 does.
+                let (lb, lo) = ctx.frame(node, "line_body", "socket_line_body", report)?;
+                let (fb, fo) = ctx.frame(node, "follower_body", "socket_follower_body", report)?;
+                let dir_node = x.required(node, "line_direction_vec")?;
+                let d = x.fixed(node, "line_direction_vec", None)?;
+                let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                if !(len > 0.0) || !len.is_finite() {
+                    return Err(x.err_in(node, dir_node, format!("the line direction must be a nonzero vector, found {d:?}")));
+                }
+                let d = lo.rot.mul_vec(&Vec3(d.map(|v| v / len))).0;
+                ConstraintKind::PointOnLine(PointOnLineConstraint {
+                    name: name.clone(),
+                    line_body: lb,
+                    line_point: lo.apply(&Vec3(x.fixed(node, "point_on_line", Some([0.0; 3]))?)).0,
+                    line_direction: d,
+                    follower_body: fb,
+                    follower_point: fo.apply(&Vec3(x.fixed(node, "point_on_follower", Some([0.0; 3]))?)).0,
                 })
             }
             "CoordinateCouplerConstraint" => {

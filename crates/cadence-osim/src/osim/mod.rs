@@ -423,7 +423,7 @@ impl OsimModel {
             crank: None,
             forces: self.forces.iter().filter(|f| f.applies_force).map(|f| f.element.clone()).collect(),
             coordinate_couplers: vec![],
-            welds: vec![],
+            welds: vec![], points_on_lines: vec![],
             metabolics: vec![],
         };
         for p in self.probes.iter().filter(|p| p.active()) {
@@ -435,6 +435,7 @@ impl OsimModel {
                 ConstraintKind::Point(p) => model.constraints.push(p.clone()),
                 ConstraintKind::Weld(w) => model.welds.push(w.clone()),
                 ConstraintKind::CoordinateCoupler(k) => model.coordinate_couplers.push(k.clone()),
+                ConstraintKind::PointOnLine(k) => model.points_on_lines.push(k.clone()),
             }
         }
         model.validate().map_err(err)?;

@@ -306,8 +306,8 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
         None => vec![],
     };
     let model = &loaded.model;
-    if !model.constraints.is_empty() || !model.welds.is_empty() || model.crank.is_some() {
-        return Err("the inverse task takes models whose only constraints are coordinate couplers (this one has point or weld constraints, or a crank)".into());
+    if !model.constraints.is_empty() || !model.welds.is_empty() || !model.points_on_lines.is_empty() || model.crank.is_some() {
+        return Err("the inverse task takes models whose only constraints are coordinate couplers (this one has point, weld or point-on-line constraints, or a crank)".into());
     }
     if let Some(m) = model.muscles.iter().find(|m| m.compliant()) {
         return Err(format!("muscle '{}' has a compliant tendon; the inverse task needs rigid tendons so far (model.rigid_tendons = true)", m.name));
