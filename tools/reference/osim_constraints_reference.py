@@ -24,40 +24,13 @@ Run from the repository root:  python3 tools/reference/osim_constraints_referenc
 """
 
 import os
-import re
 
 import numpy as np
 import opensim as osim
 
-from osim_fixture import FIXTURES, run, write_as_opensim, write_fixture
+from osim_fixture import FIXTURES, FREE, custom_joint, run, write_as_opensim, write_fixture
 
 MODEL = os.path.join(FIXTURES, "constraints4.osim")
-
-
-def custom_joint(name, parent, child, coords, axes, kinds, parent_offset="0 0 0"):
-    # Each coordinate in the slot whose default axis is its own, so that the unused slots keep
-    # three independent axes (OpenSim refuses collinear ones).
-    used = {}
-    for c, a, k in zip(coords, axes, kinds):
-        i = [float(v) for v in a.split()].index(1.0)
-        used[("rotation" if k == "r" else "translation") + str(i + 1)] = (c, a)
-    axes_xml = ""
-    defaults = {"rotation1": "1 0 0", "rotation2": "0 1 0", "rotation3": "0 0 1", "translation1": "1 0 0", "translation2": "0 1 0", "translation3": "0 0 1"}
-    for slot in ["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"]:
-        if slot in used:
-            c, a = used[slot]
-            axes_xml += f'<TransformAxis name="{slot}"><coordinates>{c}</coordinates><axis>{a}</axis><LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction></TransformAxis>'
-        else:
-            axes_xml += f'<TransformAxis name="{slot}"><coordinates></coordinates><axis>{defaults[slot]}</axis><Constant name="function"><value>0</value></Constant></TransformAxis>'
-    coords_xml = "".join(f'<Coordinate name="{c}"><range>-3 3</range></Coordinate>' for c in coords)
-    return f"""<CustomJoint name="{name}"><socket_parent_frame>{name}_parent</socket_parent_frame><socket_child_frame>{name}_child</socket_child_frame>
-<coordinates>{coords_xml}</coordinates>
-<frames><PhysicalOffsetFrame name="{name}_parent"><socket_parent>{parent}</socket_parent><translation>{parent_offset}</translation></PhysicalOffsetFrame>
-<PhysicalOffsetFrame name="{name}_child"><socket_parent>{child}</socket_parent></PhysicalOffsetFrame></frames>
-<SpatialTransform>{axes_xml}</SpatialTransform></CustomJoint>"""
-
-
-FREE = (["1 0 0", "0 1 0", "0 0 1"] * 2, ["r"] * 3 + ["t"] * 3)
 
 
 def body(name, mass, com, inertia):
@@ -98,12 +71,7 @@ def constraints4_model():
 </objects></ConstraintSet>
 </Model></OpenSimDocument>
 """
-    write_as_opensim(text, MODEL)
-    # OpenSim's property comments make up most of the file; the fixture keeps the elements.
-    with open(MODEL) as f:
-        text = re.sub(r"[ \t]*<!--.*?-->\n?", "", f.read(), flags=re.S)
-    with open(MODEL, "w") as f:
-        f.write(text)
+    write_as_opensim(text, MODEL, strip_comments=True)
 
 
 def constraints4(stem, path):

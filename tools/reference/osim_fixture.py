@@ -3,6 +3,7 @@ format (sample,quantity,name,index,value; values as Python reprs) and the comman
 
 import csv
 import os
+import re
 import sys
 import tempfile
 
@@ -23,9 +24,10 @@ SHARED_MODELS = [
 ]
 
 
-def write_as_opensim(text, out):
+def write_as_opensim(text, out, strip_comments=False):
     """Write the model XML `text` as OpenSim 4.6 reads and prints it back, so that a fixture
-    model is OpenSim's own file."""
+    model is OpenSim's own file; `strip_comments` drops OpenSim's property comments (most of
+    the file) and keeps the elements."""
     with tempfile.TemporaryDirectory() as d:
         draft = os.path.join(d, os.path.basename(out))
         with open(draft, "w") as f:
@@ -33,6 +35,39 @@ def write_as_opensim(text, out):
         model = osim.Model(draft)
         model.initSystem()
         model.printToXML(out)
+    if strip_comments:
+        with open(out) as f:
+            text = re.sub(r"[ \t]*<!--.*?-->\n?", "", f.read(), flags=re.S)
+        with open(out, "w") as f:
+            f.write(text)
+
+
+def custom_joint(name, parent, child, coords, axes, kinds, parent_offset="0 0 0"):
+    """A CustomJoint XML whose axes are the identity of their coordinates (speeds are coordinate
+    rates): coordinate i turns (kind "r") or slides ("t") along axes[i], a unit axis."""
+    # Each coordinate in the slot whose default axis is its own, so that the unused slots keep
+    # three independent axes (OpenSim refuses collinear ones).
+    used = {}
+    for c, a, k in zip(coords, axes, kinds):
+        i = [float(v) for v in a.split()].index(1.0)
+        used[("rotation" if k == "r" else "translation") + str(i + 1)] = (c, a)
+    axes_xml = ""
+    for slot, default in zip(["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"], ["1 0 0", "0 1 0", "0 0 1"] * 2):
+        if slot in used:
+            c, a = used[slot]
+            axes_xml += f'<TransformAxis name="{slot}"><coordinates>{c}</coordinates><axis>{a}</axis><LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction></TransformAxis>'
+        else:
+            axes_xml += f'<TransformAxis name="{slot}"><coordinates></coordinates><axis>{default}</axis><Constant name="function"><value>0</value></Constant></TransformAxis>'
+    coords_xml = "".join(f'<Coordinate name="{c}"><range>-3 3</range></Coordinate>' for c in coords)
+    return f"""<CustomJoint name="{name}"><socket_parent_frame>{name}_parent</socket_parent_frame><socket_child_frame>{name}_child</socket_child_frame>
+<coordinates>{coords_xml}</coordinates>
+<frames><PhysicalOffsetFrame name="{name}_parent"><socket_parent>{parent}</socket_parent><translation>{parent_offset}</translation></PhysicalOffsetFrame>
+<PhysicalOffsetFrame name="{name}_child"><socket_parent>{child}</socket_parent></PhysicalOffsetFrame></frames>
+<SpatialTransform>{axes_xml}</SpatialTransform></CustomJoint>"""
+
+
+# Axes and kinds of a custom_joint with six coordinates: rx, ry, rz, tx, ty, tz.
+FREE = (["1 0 0", "0 1 0", "0 0 1"] * 2, ["r"] * 3 + ["t"] * 3)
 
 
 def write_fixture(out, rows):

@@ -242,10 +242,15 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             ForceElement::PrescribedForce(f) => mb.coordinates_moving(f.body),
             // A contact moves only with its sphere's and its half-space's bodies (a foot and
             // the ground): a block over those coordinates, not the whole model.
-            ForceElement::SmoothSphereHalfSpaceForce(cadence_model::force::SmoothSphereHalfSpaceForce { geometry: g, .. })
-            | ForceElement::HuntCrossleyForce(cadence_model::force::HuntCrossleyForce { geometry: g, .. }) => {
+            ForceElement::SmoothSphereHalfSpaceForce(cadence_model::force::SmoothSphereHalfSpaceForce { geometry: g, .. }) => {
                 let mut v = mb.coordinates_moving(g.sphere_body);
                 v.extend(mb.coordinates_moving(g.half_space_body));
+                v.sort_unstable();
+                v.dedup();
+                v
+            }
+            ForceElement::HuntCrossleyForce(h) => {
+                let mut v: Vec<usize> = h.bodies().into_iter().flat_map(|b| mb.coordinates_moving(b)).collect();
                 v.sort_unstable();
                 v.dedup();
                 v

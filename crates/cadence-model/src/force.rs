@@ -286,29 +286,94 @@ pub struct ContactKinematics<T> {
 }
 
 impl SphereOnHalfSpace {
-    pub fn kinematics<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> ContactKinematics<T> {
+    /// Where the sphere meets the half-space, with the contact point `shift * depth` along the
+    /// normal from the midpoint of the overlap (0 for the midpoint).
+    pub fn kinematics<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, shift: f64) -> ContactKinematics<T> {
         let centre = mb.point_position(kin, self.sphere_body, &Vec3::cst(self.sphere_location));
         let hs = kin.pose[self.half_space_body].compose(&Transform::lift(&self.half_space_frame));
         let normal = Vec3::new(hs.rot.0[0][0], hs.rot.0[1][0], hs.rot.0[2][0]);
         let depth = (centre - hs.pos).dot(&normal) + self.radius;
-        let point = centre + normal.scale(T::cst(self.radius)) - normal.scale(depth * 0.5);
-        let station = |b: usize| kin.pose[b].inverse().apply(&point);
-        let v1 = mb.point_velocity(kin, self.sphere_body, &station(self.sphere_body));
-        let v2 = mb.point_velocity(kin, self.half_space_body, &station(self.half_space_body));
-        let v = v1 - v2;
-        let normal_speed = v.dot(&normal);
-        let tangential_velocity = v - normal.scale(normal_speed);
-        ContactKinematics { normal, depth, point, normal_speed, tangential_velocity }
+        let point = centre + normal.scale(T::cst(self.radius)) - normal.scale(depth * (0.5 - shift));
+        relative_motion(mb, kin, [self.sphere_body, self.half_space_body], normal, depth, point)
     }
 
     /// Loads of a contact force on the half-space body at the contact point (the sphere body
     /// gets the opposite).
     fn loads<T: Real>(&self, force: Vec3<T>, point: Vec3<T>) -> AppliedForces<T> {
-        let mut out = AppliedForces::none();
-        out.push_load(self.sphere_body, point, -force, Vec3::zero());
-        out.push_load(self.half_space_body, point, force, Vec3::zero());
-        out
+        contact_loads([self.sphere_body, self.half_space_body], force, point)
     }
+}
+
+/// Two spheres on two bodies (HuntCrossleyForce's sphere-sphere contact).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SphereOnSphere {
+    pub bodies: [usize; 2],
+    /// Each centre in its body frame.
+    pub centres: [[f64; 3]; 2],
+    pub radii: [f64; 2],
+}
+
+impl SphereOnSphere {
+    /// Normal from sphere 1's centre to sphere 2's; the overlap's midpoint on the line of
+    /// centres, moved `shift * depth` along the normal.
+    pub fn kinematics<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, shift: f64) -> ContactKinematics<T> {
+        let c1 = mb.point_position(kin, self.bodies[0], &Vec3::cst(self.centres[0]));
+        let c2 = mb.point_position(kin, self.bodies[1], &Vec3::cst(self.centres[1]));
+        let d = c2 - c1;
+        let distance = d.norm();
+        let normal = d.scale(distance.recip());
+        let depth = -distance + (self.radii[0] + self.radii[1]);
+        let point = c1 + normal.scale(-depth * (0.5 - shift) + self.radii[0]);
+        relative_motion(mb, kin, self.bodies, normal, depth, point)
+    }
+}
+
+/// The geometry of a HuntCrossleyForce contact: surface 1 then surface 2 (surface 2's body is
+/// pushed along the normal, surface 1's the other way).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ContactPair {
+    SphereHalfSpace(SphereOnHalfSpace),
+    SphereSphere(SphereOnSphere),
+}
+
+impl ContactPair {
+    pub fn bodies(&self) -> [usize; 2] {
+        match self {
+            ContactPair::SphereHalfSpace(g) => [g.sphere_body, g.half_space_body],
+            ContactPair::SphereSphere(g) => g.bodies,
+        }
+    }
+    /// Hertz's effective radius of curvature: the sphere's against a plane, `r1 r2 / (r1 + r2)`
+    /// for two spheres.
+    pub fn effective_radius(&self) -> f64 {
+        match self {
+            ContactPair::SphereHalfSpace(g) => g.radius,
+            ContactPair::SphereSphere(g) => g.radii[0] * g.radii[1] / (g.radii[0] + g.radii[1]),
+        }
+    }
+    pub fn kinematics<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>, shift: f64) -> ContactKinematics<T> {
+        match self {
+            ContactPair::SphereHalfSpace(g) => g.kinematics(mb, kin, shift),
+            ContactPair::SphereSphere(g) => g.kinematics(mb, kin, shift),
+        }
+    }
+}
+
+/// Velocity of surface 1's body relative to surface 2's at `point`, split along `normal`.
+fn relative_motion<T: Real>(mb: &Multibody, kin: &Kinematics<T>, bodies: [usize; 2], normal: Vec3<T>, depth: T, point: Vec3<T>) -> ContactKinematics<T> {
+    let station = |b: usize| kin.pose[b].inverse().apply(&point);
+    let v = mb.point_velocity(kin, bodies[0], &station(bodies[0])) - mb.point_velocity(kin, bodies[1], &station(bodies[1]));
+    let normal_speed = v.dot(&normal);
+    let tangential_velocity = v - normal.scale(normal_speed);
+    ContactKinematics { normal, depth, point, normal_speed, tangential_velocity }
+}
+
+/// `force` on surface 2's body at `point`, its opposite on surface 1's.
+fn contact_loads<T: Real>(bodies: [usize; 2], force: Vec3<T>, point: Vec3<T>) -> AppliedForces<T> {
+    let mut out = AppliedForces::none();
+    out.push_load(bodies[0], point, -force, Vec3::zero());
+    out.push_load(bodies[1], point, force, Vec3::zero());
+    out
 }
 
 /// Stribeck-like friction of both contact models: per unit normal force,
@@ -326,6 +391,18 @@ pub struct ContactFriction {
 }
 
 impl ContactFriction {
+    /// The coefficients of a contact between two surfaces that carry their own (Simbody's
+    /// HuntCrossleyForce): each the harmonic mean `2 a b / (a + b)` of the two, 0 when both are 0.
+    pub fn combined(a: [f64; 3], b: [f64; 3], transition_velocity: f64) -> ContactFriction {
+        let mean = |x: f64, y: f64| if x != 0.0 || y != 0.0 { 2.0 * x * y / (x + y) } else { 0.0 };
+        ContactFriction {
+            static_friction: mean(a[0], b[0]),
+            dynamic_friction: mean(a[1], b[1]),
+            viscous_friction: mean(a[2], b[2]),
+            transition_velocity,
+            kink_smoothing: None,
+        }
+    }
     pub fn coefficient<T: Real>(&self, slip_speed: T) -> T {
         let vrel = slip_speed / self.transition_velocity;
         let sat = match self.kink_smoothing {
@@ -361,7 +438,7 @@ impl SmoothSphereHalfSpaceForce {
     /// Force on the half-space body at the contact point (ground frame; the sphere body gets
     /// the opposite), and the contact point.
     pub fn contact<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> (Vec3<T>, Vec3<T>) {
-        let ContactKinematics { normal, depth: indentation, point, normal_speed: vn, tangential_velocity: vt } = self.geometry.kinematics(mb, kin);
+        let ContactKinematics { normal, depth: indentation, point, normal_speed: vn, tangential_velocity: vt } = self.geometry.kinematics(mb, kin, 0.0);
         let cf = self.constant_contact_force;
         let k = 0.5 * self.stiffness.powf(2.0 / 3.0);
         let radius = self.geometry.radius;
@@ -380,32 +457,47 @@ impl SmoothSphereHalfSpaceForce {
     }
 }
 
-/// OpenSim `HuntCrossleyForce` on one sphere and one half-space (Simbody's HuntCrossleyForce,
-/// Hunt & Crossley 1975 with Hertz contact): normal force `fH (1 + 3/2 c v_n)` with
-/// `fH = 4/3 k d sqrt(R k d)` for depth `d > 0`, sphere radius `R`, and `k` half of
-/// `stiffness^(2/3)` (both surfaces carry the same parameters), plus [`ContactFriction`]
-/// against the slip. No force when `d <= 0` or the normal force would pull. Not smooth: for
-/// simulations and comparisons; optimisation wants [`SmoothSphereHalfSpaceForce`].
+/// OpenSim `HuntCrossleyForce` (Simbody's, Hunt & Crossley 1975 with Hertz contact): every pair
+/// of its spheres and half-spaces on different bodies is a [`HuntCrossleyContact`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct HuntCrossleyForce {
     pub name: String,
-    pub geometry: SphereOnHalfSpace,
-    pub stiffness: f64,
-    pub dissipation: f64,
+    pub contacts: Vec<HuntCrossleyContact>,
+}
+
+/// One contact of a [`HuntCrossleyForce`], each surface with the parameters its parameter set
+/// gives it. With `k_i = stiffness_i^(2/3)`, `s = k2 / (k1 + k2)`: normal force
+/// `fH (1 + 3/2 c v_n)` with `fH = 4/3 k d sqrt(R k d)`, `k = k1 s`, `c = c1 s + c2 (1 - s)`,
+/// depth `d > 0` and effective radius `R`, at the overlap's midpoint moved `(1/2 - s) d` along
+/// the normal (toward the softer surface's undeformed side), plus [`ContactFriction`] against the
+/// slip (its coefficients combined by [`ContactFriction::combined`]). No force when `d <= 0`
+/// or the normal force would pull. Not smooth: for simulations and comparisons; optimisation
+/// wants [`SmoothSphereHalfSpaceForce`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct HuntCrossleyContact {
+    pub geometry: ContactPair,
+    pub stiffness: [f64; 2],
+    pub dissipation: [f64; 2],
     pub friction: ContactFriction,
 }
 
-impl HuntCrossleyForce {
-    /// Force on the half-space body at the contact point (ground frame; the sphere body gets
-    /// the opposite), and the contact point; `None` out of contact.
+impl HuntCrossleyContact {
+    /// Force on surface 2's body at the contact point (ground frame; surface 1's body gets the
+    /// opposite), and the contact point; `None` out of contact.
     pub fn contact<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> Option<(Vec3<T>, Vec3<T>)> {
-        let ContactKinematics { normal, depth, point, normal_speed: vn, tangential_velocity: vt } = self.geometry.kinematics(mb, kin);
-        if depth.re() <= 0.0 {
+        let [k1, k2] = self.stiffness.map(|k| k.powf(2.0 / 3.0));
+        if !(k1 + k2 > 0.0) {
             return None;
         }
-        let k = 0.5 * self.stiffness.powf(2.0 / 3.0);
-        let fh = depth * (4.0 / 3.0 * k) * (depth * (self.geometry.radius * k)).sqrt();
-        let f = fh * (vn * (1.5 * self.dissipation) + 1.0);
+        let s = k2 / (k1 + k2);
+        let ContactKinematics { normal, depth, point, normal_speed: vn, tangential_velocity: vt } = self.geometry.kinematics(mb, kin, 0.5 - s);
+        // Two sphere centres in one place have no normal: Simbody's force is not finite there.
+        if depth.re() <= 0.0 || !normal.dot(&normal).re().is_finite() {
+            return None;
+        }
+        let (k, c) = (k1 * s, self.dissipation[0] * s + self.dissipation[1] * (1.0 - s));
+        let fh = depth * (4.0 / 3.0 * k) * (depth * (self.geometry.effective_radius() * k)).sqrt();
+        let f = fh * (vn * (1.5 * c) + 1.0);
         if f.re() <= 0.0 {
             return None;
         }
@@ -413,11 +505,24 @@ impl HuntCrossleyForce {
         let friction = if vslip.re() != 0.0 { vt.scale(f * self.friction.coefficient(vslip) / vslip) } else { Vec3::zero() };
         Some((normal.scale(f) + friction, point))
     }
+}
+
+impl HuntCrossleyForce {
     pub fn apply<T: Real>(&self, mb: &Multibody, kin: &Kinematics<T>) -> AppliedForces<T> {
-        match self.contact(mb, kin) {
-            Some((f, p)) => self.geometry.loads(f, p),
-            None => AppliedForces::none(),
+        let mut out = AppliedForces::none();
+        for c in &self.contacts {
+            if let Some((f, p)) = c.contact(mb, kin) {
+                out.loads.extend(contact_loads(c.geometry.bodies(), f, p).loads);
+            }
         }
+        out
+    }
+    /// Every body a contact of this force acts on.
+    pub fn bodies(&self) -> Vec<usize> {
+        let mut v: Vec<usize> = self.contacts.iter().flat_map(|c| c.geometry.bodies()).collect();
+        v.sort_unstable();
+        v.dedup();
+        v
     }
 }
 
@@ -631,7 +736,8 @@ impl ForceElement {
             ForceElement::CoordinateActuator(a) => (vec![], vec![a.coordinate]),
             ForceElement::PointActuator(a) => (vec![a.body], vec![]),
             ForceElement::TorqueActuator(a) => (vec![a.body_a, a.body_b], vec![]),
-            ForceElement::SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce { geometry: g, .. }) | ForceElement::HuntCrossleyForce(HuntCrossleyForce { geometry: g, .. }) => (vec![g.sphere_body, g.half_space_body], vec![]),
+            ForceElement::SmoothSphereHalfSpaceForce(SmoothSphereHalfSpaceForce { geometry: g, .. }) => (vec![g.sphere_body, g.half_space_body], vec![]),
+            ForceElement::HuntCrossleyForce(f) => (f.bodies(), vec![]),
             ForceElement::PathSpring(PathSpring { path, .. }) | ForceElement::PathActuator(PathActuator { path, .. }) => (path.points.iter().map(|p| p.body).collect(), vec![]),
         };
         if let Some(b) = bodies.iter().find(|&&b| b >= nb) {

@@ -219,6 +219,11 @@ fn mutated_force_sections_never_panic() {
     // Contact, path and expression forces.
     let forces = std::fs::read_to_string(common::fixtures().join("forces4.osim")).unwrap();
     fuzz("forces4.osim", &forces, 300, 6);
+    // Several contact parameter sets; welds, couplers and points on lines.
+    for (name, seed) in [("contact4.osim", 7), ("constraints4.osim", 8)] {
+        let text = std::fs::read_to_string(common::fixtures().join(name)).unwrap();
+        fuzz(name, &text, 200, seed);
+    }
     let Some(d) = common::shared_data() else { return };
     for (rel, seed) in [("park2020/Pedaling_Model.osim", 2), ("opensim-models/arm26.osim", 3), ("opensim-models/leg6dof9musc.osim", 4)] {
         let text = std::fs::read_to_string(d.join(rel)).unwrap();

@@ -243,10 +243,10 @@ fn strict_lists_every_unsupported_item_grouped() {
         "<ElasticFoundationForce name=\"b1\"/>\n\t\t\t\t<ElasticFoundationForce name=\"b2\"/>\n\t\t\t\t<HuntCrossleyForce name=\"heel_contact\">",
         1,
     );
-    // A contact between two spheres is not represented: one more unsupported type.
-    let text = text.replacen("<geometry>heel floor</geometry>", "<geometry>heel heel2</geometry>", 1).replacen(
+    // A contact with a mesh is not represented: one more unsupported type.
+    let text = text.replacen("<geometry>heel floor</geometry>", "<geometry>heel sole</geometry>", 1).replacen(
         "<ContactSphere name=\"heel\">",
-        "<ContactSphere name=\"heel2\">\n\t\t\t\t\t<body_name>shank</body_name>\n\t\t\t\t\t<radius>0.03</radius>\n\t\t\t\t</ContactSphere>\n\t\t\t\t<ContactSphere name=\"heel\">",
+        "<ContactMesh name=\"sole\">\n\t\t\t\t\t<body_name>shank</body_name>\n\t\t\t\t\t<filename>sole.obj</filename>\n\t\t\t\t</ContactMesh>\n\t\t\t\t<ContactSphere name=\"heel\">",
         1,
     );
     let lenient = parse(&text, false).unwrap();
@@ -257,7 +257,7 @@ fn strict_lists_every_unsupported_item_grouped() {
     assert!(e.message.starts_with(&format!("unsupported (strict mode): {n} unsupported items of ")), "{e}");
     assert!(e.message.contains("\n  ElasticFoundationForce (2):\n    line "), "{e}");
     assert!(e.message.contains(&format!("line {} 'b2'", line_of(&text, "\"b2\""))), "{e}");
-    assert!(e.message.contains("\n  HuntCrossleyForce (1):"), "{e}");
+    assert!(e.message.contains("\n  HuntCrossleyForce (1):") && e.message.contains("geometry 'sole' is a ContactMesh"), "{e}");
     for note in &lenient.report.unsupported {
         assert!(e.message.contains(&format!("line {}", note.line)), "{note} missing from {e}");
     }
@@ -332,15 +332,7 @@ fn contact_forces_match_opensim() {
             let (q, qd) = (by_name("q"), by_name("qd"));
             let kin = mb.kinematics(&q, &qd, &vec![0.0; mb.nq()]);
             let applied = f.apply(mb, &kin, &q, &qd, 0.0, 0.0);
-            let (mut force, mut torque) = ([0.0; 3], [0.0; 3]);
-            let origin = kin.pose[ball].pos;
-            for l in applied.loads.iter().filter(|l| l.body == ball) {
-                let t = (l.point - origin).cross(&l.force) + l.torque;
-                for i in 0..3 {
-                    force[i] += l.force.0[i];
-                    torque[i] += t.0[i];
-                }
-            }
+            let (force, torque) = common::load_on_body(&applied, ball, kin.pose[ball].pos);
             let rec = |what: &str, i: usize| s.scalar[&("record".to_string(), format!("{record}.{what}.{}", ["X", "Y", "Z"][i]))];
             let scale = 1.0 + rec("force", 1).abs();
             for i in 0..3 {

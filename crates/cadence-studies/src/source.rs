@@ -263,7 +263,9 @@ pub fn apply_edits(model: &mut Model, edits: &ModelEdits) -> Result<(), String> 
                 c.friction.kink_smoothing = Some(e);
                 n += 1;
             } else if let ForceElement::HuntCrossleyForce(c) = f {
-                c.friction.kink_smoothing = Some(e);
+                for contact in &mut c.contacts {
+                    contact.friction.kink_smoothing = Some(e);
+                }
                 n += 1;
             }
         }

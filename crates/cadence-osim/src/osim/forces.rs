@@ -20,8 +20,8 @@ use super::xml::{set_objects, Names, Xml, N};
 use super::Dialect;
 use crate::error::Error;
 use cadence_model::force::{
-    ActuatorActivation, BushingForce, ContactFriction, CoordinateActuator, CoordinateLimitForce, ExpressionCoordinateForce, HuntCrossleyForce, PathActuator, PathSpring,
-    SphereOnHalfSpace, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
+    ActuatorActivation, BushingForce, ContactFriction, ContactPair, CoordinateActuator, CoordinateLimitForce, ExpressionCoordinateForce, HuntCrossleyContact, HuntCrossleyForce,
+    PathActuator, PathSpring, SphereOnHalfSpace, SphereOnSphere, ForceElement, PointActuator, PointToPointSpring, PrescribedForce,
     SmoothSphereHalfSpaceForce, TorqueActuator,
 };
 use cadence_model::expression::Expression;
@@ -890,45 +890,80 @@ fn smooth_contact<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: 
     })
 }
 
-/// A HuntCrossleyForce whose contact parameters name one ContactSphere and one
-/// ContactHalfSpace: `Ok(None)` (with the reason) for any other combination, which OpenSim
-/// reads but this reader does not represent.
+/// A HuntCrossleyForce: every geometry its parameter sets name, with that set's parameters,
+/// and a contact for every pair of them on different bodies that Simbody's HuntCrossleyForce
+/// computes (sphere on half-space, sphere on sphere; two half-spaces never meet). `Ok(Err)`
+/// (with the reason) when it names geometry of another kind (meshes, ellipsoids, ...), which
+/// OpenSim reads but this reader does not represent.
 fn hunt_crossley<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &str, report: &mut Report) -> Result<Result<HuntCrossleyForce, String>, Error> {
     let x = ctx.x;
     let set = Xml::elements(node).find(|c| Xml::tag(*c) == "HuntCrossleyForce::ContactParametersSet");
     let params: Vec<N> = set.into_iter().flat_map(set_objects).collect();
-    let [p] = params.as_slice() else {
-        return Ok(Err(format!("{} contact parameter sets; only one (one sphere on one half-space) is supported", params.len())));
-    };
-    let p = *p;
-    let names: Vec<&str> = Xml::text(p, "geometry").unwrap_or("").split_whitespace().collect();
-    let mut found = vec![];
-    for g in &names {
-        let gname = g.rsplit('/').next().unwrap_or(g);
-        let c = Xml::child(p, "geometry").expect("it has names");
-        found.push(contact_geometry(ctx, gname).ok_or_else(|| x.err_in(p, c, format!("no contact geometry named '{gname}' in the model")))?);
+    if params.is_empty() {
+        return Ok(Err("no contact parameters (HuntCrossleyForce::ContactParametersSet is empty)".into()));
     }
-    let tags: Vec<&str> = found.iter().map(|g| g.tag_name().name()).collect();
-    let (sphere, half) = match tags.as_slice() {
-        ["ContactSphere", "ContactHalfSpace"] => (found[0], found[1]),
-        ["ContactHalfSpace", "ContactSphere"] => (found[1], found[0]),
-        _ => return Ok(Err(format!("contact between {tags:?}; only one ContactSphere on one ContactHalfSpace is supported"))),
-    };
-    let geometry = sphere_and_half_space(ctx, sphere, half, report)?;
-    let non_negative = |tag: &str| -> Result<f64, Error> {
-        let v = x.scalar(p, tag, Some(0.0))?;
-        match Xml::child(p, tag) {
-            Some(c) if v < 0.0 => Err(x.err_in(p, c, format!("must be >= 0, found {v}"))),
-            _ => Ok(v),
+    struct Surface<'b, 'i> {
+        node: N<'b, 'i>,
+        stiffness: f64,
+        dissipation: f64,
+        friction: [f64; 3],
+    }
+    let mut surfaces = vec![];
+    for p in params {
+        let non_negative = |tag: &str| -> Result<f64, Error> {
+            let v = x.scalar(p, tag, Some(0.0))?;
+            match Xml::child(p, tag) {
+                Some(c) if v < 0.0 => Err(x.err_in(p, c, format!("must be >= 0, found {v}"))),
+                _ => Ok(v),
+            }
+        };
+        let (stiffness, dissipation) = (non_negative("stiffness")?, non_negative("dissipation")?);
+        let friction = [non_negative("static_friction")?, non_negative("dynamic_friction")?, non_negative("viscous_friction")?];
+        for g in Xml::text(p, "geometry").unwrap_or("").split_whitespace() {
+            let gname = g.rsplit('/').next().unwrap_or(g);
+            let c = Xml::child(p, "geometry").expect("it has names");
+            let found = contact_geometry(ctx, gname).ok_or_else(|| x.err_in(p, c, format!("no contact geometry named '{gname}' in the model")))?;
+            let tag = found.tag_name().name();
+            if tag != "ContactSphere" && tag != "ContactHalfSpace" {
+                return Ok(Err(format!("geometry '{gname}' is a {tag}; only ContactSphere and ContactHalfSpace contacts are represented")));
+            }
+            surfaces.push(Surface { node: found, stiffness, dissipation, friction });
         }
+    }
+    let transition_velocity = finite_positive(x, node, "transition_velocity", Some(0.01))?;
+    let sphere = |g: N<'b, 'i>, report: &mut Report| -> Result<(usize, [f64; 3], f64), Error> {
+        let (b, offset) = ctx.frame(g, "body_name", "socket_frame", report)?;
+        Ok((b, offset.apply(&Vec3(x.fixed(g, "location", Some([0.0; 3]))?)).0, finite_positive(x, g, "radius", None)?))
     };
-    Ok(Ok(HuntCrossleyForce {
-        name: name.to_string(),
-        geometry,
-        stiffness: non_negative("stiffness")?,
-        dissipation: non_negative("dissipation")?,
-        friction: friction(x, node, non_negative)?,
-    }))
+    let mut contacts = vec![];
+    for i in 0..surfaces.len() {
+        for j in i + 1..surfaces.len() {
+            let is_sphere = |s: &Surface| s.node.tag_name().name() == "ContactSphere";
+            let (a, b) = match (is_sphere(&surfaces[i]), is_sphere(&surfaces[j])) {
+                (false, false) => continue,
+                (true, false) | (true, true) => (&surfaces[i], &surfaces[j]),
+                (false, true) => (&surfaces[j], &surfaces[i]),
+            };
+            let geometry = if is_sphere(b) {
+                let ((b1, c1, r1), (b2, c2, r2)) = (sphere(a.node, report)?, sphere(b.node, report)?);
+                ContactPair::SphereSphere(SphereOnSphere { bodies: [b1, b2], centres: [c1, c2], radii: [r1, r2] })
+            } else {
+                ContactPair::SphereHalfSpace(sphere_and_half_space(ctx, a.node, b.node, report)?)
+            };
+            // Simbody skips two surfaces on one body.
+            let [b1, b2] = geometry.bodies();
+            if b1 == b2 {
+                continue;
+            }
+            contacts.push(HuntCrossleyContact {
+                geometry,
+                stiffness: [a.stiffness, b.stiffness],
+                dissipation: [a.dissipation, b.dissipation],
+                friction: ContactFriction::combined(a.friction, b.friction, transition_velocity),
+            });
+        }
+    }
+    Ok(Ok(HuntCrossleyForce { name: name.to_string(), contacts }))
 }
 
 /// The friction coefficients (each read by `coefficient`) and the force's transition

@@ -68,3 +68,17 @@ pub fn fixture_text(name: &str) -> String {
 pub fn line_of(text: &str, needle: &str) -> usize {
     text[..text.find(needle).unwrap_or_else(|| panic!("{needle} not in text"))].matches('\n').count() + 1
 }
+
+/// The force and the torque about `origin` that `applied` puts on `body` (ground frame), as
+/// OpenSim's force record values give them.
+pub fn load_on_body(applied: &cadence_model::force::AppliedForces<f64>, body: usize, origin: cadence_model::spatial::Vec3<f64>) -> ([f64; 3], [f64; 3]) {
+    let (mut force, mut torque) = ([0.0; 3], [0.0; 3]);
+    for l in applied.loads.iter().filter(|l| l.body == body) {
+        let t = (l.point - origin).cross(&l.force) + l.torque;
+        for i in 0..3 {
+            force[i] += l.force.0[i];
+            torque[i] += t.0[i];
+        }
+    }
+    (force, torque)
+}
