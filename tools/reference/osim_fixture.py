@@ -36,10 +36,15 @@ def write_as_opensim(text, out, strip_comments=False):
         model.initSystem()
         model.printToXML(out)
     if strip_comments:
-        with open(out) as f:
-            text = re.sub(r"[ \t]*<!--.*?-->\n?", "", f.read(), flags=re.S)
-        with open(out, "w") as f:
-            f.write(text)
+        strip_xml_comments(out)
+
+
+def strip_xml_comments(path):
+    """Drop the comments OpenSim writes above each property (most of a model file)."""
+    with open(path) as f:
+        text = re.sub(r"[ \t]*<!--.*?-->\n?", "", f.read(), flags=re.S)
+    with open(path, "w") as f:
+        f.write(text)
 
 
 def custom_joint(name, parent, child, coords, axes, kinds, parent_offset="0 0 0"):

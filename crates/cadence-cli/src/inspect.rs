@@ -194,6 +194,15 @@ pub fn summary(m: &OsimModel) -> String {
         let _ = writeln!(o, "  {:<28} {:<24} {what}  (line {}){off}", c.opensim_type, c.name(), c.line);
     }
 
+    if !m.controllers.is_empty() {
+        let _ = writeln!(o, "\nControllers ({}):", m.controllers.len());
+        for c in &m.controllers {
+            let off = if c.enabled { "" } else { "  (not enabled)" };
+            let names: Vec<&str> = c.controls.iter().map(|(a, _)| a.as_str()).collect();
+            let _ = writeln!(o, "  {:<28} {:<24} sets {}  (line {}){off}", c.opensim_type, c.name, names.join(", "), c.line);
+        }
+    }
+
     let _ = writeln!(o, "\nProbes: {}", m.probes.len());
     for p in &m.probes {
         let state = match (&p.disabled_by_opensim, p.enabled) {

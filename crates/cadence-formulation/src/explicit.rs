@@ -5,6 +5,7 @@ use crate::blocks::activation::ActivationBlock;
 use crate::blocks::forward_dynamics::ForwardDynamicsBlock;
 use crate::blocks::muscle::muscle_moment_term;
 use crate::layout::VariableLayout;
+use crate::prescribed_controls::prescribe_controls;
 use cadence_model::model::Model;
 use cadence_ocp::blocks::Identity;
 use cadence_ocp::{Duration, Dynamics, PathConstraint, PathPart, Points, Problem, Term, VarRef, VarSpec};
@@ -141,6 +142,8 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
             scale: 1.0,
         });
     }
+    let named: Vec<(&str, usize)> = model.muscles.iter().map(|m| m.name.as_str()).zip(lay.e.iter().copied()).chain(opts.actuators.iter().map(|a| a.name.as_str()).zip(lay.actuator_controls.iter().copied())).collect();
+    lay.prescribed_controls = prescribe_controls(&mut prob, &model, &named, 0.0)?;
     Ok((prob, lay))
 }
 

@@ -8,6 +8,7 @@ use crate::blocks::inverse_dynamics::InverseDynamicsBlock;
 use crate::blocks::muscle::{muscle_moment_term, path_mask, CompliantMuscleBlock, CompliantMuscleOutput};
 use crate::blocks::passive::PassiveForceBlock;
 use crate::layout::{subtree_groups, VariableLayout};
+use crate::prescribed_controls::prescribe_controls;
 use cadence_model::model::Model;
 use cadence_ocp::blocks::{Identity, Scale};
 use cadence_ocp::{DefectCorrection, Duration, Dynamics, PathConstraint, PathPart, Points, Problem, Term, VarRef, VarSpec};
@@ -322,5 +323,7 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             });
         }
     }
+    let named: Vec<(&str, usize)> = model.muscles.iter().map(|m| m.name.as_str()).zip(lay.e.iter().copied()).chain(bounds.actuators.iter().map(|a| a.name.as_str()).zip(lay.actuator_controls.iter().copied())).collect();
+    lay.prescribed_controls = prescribe_controls(&mut prob, &model, &named, 0.0)?;
     Ok((prob, lay))
 }

@@ -18,6 +18,8 @@ pub struct VariableLayout {
     pub lambda: Vec<Vec<usize>>,
     /// Multipliers of the welds, couplers and points on lines (`Model::holonomic` order).
     pub holonomic_lambda: Vec<Vec<usize>>,
+    /// Controls tied to a model controller's function of time (`Model::prescribed_controls`).
+    pub prescribed_controls: Vec<usize>,
     /// Constraint force (N) per unit of a multiplier variable.
     pub lambda_scale: f64,
     /// One control per actuator of [`ImplicitOptions::actuators`](crate::ImplicitOptions::actuators).

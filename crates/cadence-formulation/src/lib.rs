@@ -19,6 +19,7 @@ pub mod blocks;
 pub mod explicit;
 pub mod implicit;
 pub mod layout;
+pub mod prescribed_controls;
 
 pub use actuator::TaskActuator;
 pub use blocks::activation::ActivationBlock;
@@ -30,3 +31,4 @@ pub use blocks::passive::PassiveForceBlock;
 pub use explicit::{explicit_problem, explicit_torque_problem, ExplicitOptions};
 pub use implicit::{explicit_solved_problem, implicit_problem, ImplicitOptions};
 pub use layout::{subtree_groups, VariableLayout};
+pub use prescribed_controls::prescribe_controls;

@@ -3,6 +3,7 @@
 //! shared by every thread of a solve.
 
 use crate::activation::ActivationDynamics;
+use crate::function::Function1;
 use crate::constraint::{CoordinateCoupler, Holonomic, PointOnLineConstraint, WeldConstraint};
 use crate::crank::CrankLoad;
 use crate::force::ForceElement;
@@ -139,6 +140,20 @@ pub struct Model {
     /// Metabolic energy models over the muscles (OpenSim's metabolics probes); they compute
     /// outputs and costs and do not act on the dynamics.
     pub metabolics: Vec<Metabolics>,
+    /// Controls set by the model's controllers (OpenSim PrescribedController) instead of being
+    /// free: as in Moco, a problem ties each such control to its function of time.
+    pub prescribed_controls: Vec<PrescribedControl>,
+}
+
+/// One actuator's control as a function of time, from a controller of the model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrescribedControl {
+    /// The controller's name, for messages.
+    pub controller: String,
+    /// The muscle or actuator whose control it sets.
+    pub actuator: String,
+    /// Control as a function of time (s).
+    pub function: Function1,
 }
 
 impl Model {
@@ -224,6 +239,16 @@ impl Model {
         }
         for c in &self.points_on_lines {
             c.validate(&self.multibody)?;
+        }
+        // Whether each names a control is the problem's to check (a task may turn a model's
+        // actuators into its own controls).
+        for (i, c) in self.prescribed_controls.iter().enumerate() {
+            if let Some(other) = self.prescribed_controls[..i].iter().find(|o| o.actuator == c.actuator) {
+                return Err(format!(
+                    "controllers '{}' and '{}' both set the control of '{}' (OpenSim would add them; give each actuator one controller)",
+                    other.controller, c.controller, c.actuator
+                ));
+            }
         }
         for (i, p) in self.metabolics.iter().enumerate() {
             p.validate(&self.muscles)?;

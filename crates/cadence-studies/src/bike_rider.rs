@@ -754,7 +754,7 @@ pub fn build(params: &BikeRiderParams, load: CrankLoad) -> Result<(Model, BikeRi
         forces,
         coordinate_couplers: vec![],
         welds: vec![], points_on_lines: vec![],
-        metabolics: vec![],
+        metabolics: vec![], prescribed_controls: vec![],
     };
     model.validate()?;
     let layout = BikeRiderLayout {

@@ -45,7 +45,7 @@ fn swing_up_matches_moco() {
         forces: vec![],
         coordinate_couplers: vec![],
         welds: vec![], points_on_lines: vec![],
-        metabolics: vec![],
+        metabolics: vec![], prescribed_controls: vec![],
     });
     let acts = (0..2)
         .map(|c| TaskActuator::direct(format!("tau{}", c + 1), c, 1.0, [-100.0, 100.0]))

@@ -51,7 +51,7 @@ fn model() -> Arc<Model> {
             follower_body: bead,
             follower_point: [0.01, 0.0, 0.02],
         }],
-        metabolics: vec![],
+        metabolics: vec![], prescribed_controls: vec![],
     })
 }
 

@@ -22,7 +22,7 @@ fn pendulum(locked: bool) -> Arc<Model> {
     elbow.locked = locked;
     mb.add_body(Body::new("link2", 1.0, [1.0, 0.0, 0.0], [0.0; 6]), joints::pin("j2", l1, Transform::from_xyz([1.0, 0.0, 0.0], [0.0; 3]), id, 1), vec![elbow])
         .unwrap();
-    Arc::new(Model { name: "pendulum".into(), multibody: mb, muscles: vec![], constraints: vec![], crank: None, forces: vec![], coordinate_couplers: vec![], welds: vec![], points_on_lines: vec![], metabolics: vec![] })
+    Arc::new(Model { name: "pendulum".into(), multibody: mb, muscles: vec![], constraints: vec![], crank: None, forces: vec![], coordinate_couplers: vec![], welds: vec![], points_on_lines: vec![], metabolics: vec![], prescribed_controls: vec![] })
 }
 
 #[test]

@@ -10,6 +10,7 @@
 
 pub mod bodies;
 pub mod constraints;
+mod controllers;
 pub mod forces;
 pub mod frames;
 pub mod functions;
@@ -19,6 +20,7 @@ pub mod report;
 pub(crate) mod xml;
 
 pub use constraints::{ConstraintKind, OsimConstraint};
+pub use controllers::OsimController;
 pub use forces::{MillardParams, MuscleParams, OsimForce, OsimMuscle, ThelenParams, MetabolicsMuscle, MetabolicsProbe};
 pub use joints::MotionType;
 pub use report::{Note, Report};
@@ -97,6 +99,8 @@ pub struct OsimModel {
     /// The other forces of the ForceSet.
     pub forces: Vec<OsimForce>,
     pub constraints: Vec<OsimConstraint>,
+    /// The ControllerSet's prescribed controllers.
+    pub controllers: Vec<OsimController>,
     /// Metabolics probes of the ProbeSet (Umberger 2010, Bhargava 2004), as the file gives them.
     pub probes: Vec<MetabolicsProbe>,
     /// Names of the wrap objects on the bodies, in file order.
@@ -214,6 +218,7 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
     let motion: Vec<MotionType> = tree.coordinates.iter().map(|c| c.motion_type).collect();
     let forces = forces::read_forces(&ctx, &motion, &mut report)?;
     let constraints = constraints::read_constraints(&ctx, &mut report)?;
+    let controllers = controllers::read_controllers(&x, model, dialect, &mut report)?;
     note_model_elements(&x, model, &mut report);
     if escaped.is_some() {
         for n in report.unsupported.iter_mut().chain(&mut report.ignored).chain(&mut report.warnings) {
@@ -242,6 +247,7 @@ pub fn parse_osim(text: &str, path: &Path, options: &ReadOptions) -> Result<Osim
         muscles: forces.muscles,
         forces: forces.forces,
         constraints,
+        controllers,
         probes: forces.probes,
         wrap_objects: wraps.order,
         report,
@@ -352,9 +358,10 @@ fn assemble(x: &Xml, gravity: [f64; 3], bodies: Vec<BodySpec>, joints: Vec<Joint
 
 /// Model properties that carry no dynamics, or that `bodies`/`joints`/`forces`/`constraints`
 /// read (contact geometry is read through the forces that use it).
-const READ_OR_DESCRIPTIVE: [&str; 15] = [
+const READ_OR_DESCRIPTIVE: [&str; 16] = [
     "ForceSet",
     "ConstraintSet",
+    "ControllerSet",
     "ProbeSet",
     "ContactGeometrySet",
     "Ground",
@@ -371,7 +378,7 @@ const READ_OR_DESCRIPTIVE: [&str; 15] = [
 ];
 
 /// Sets whose elements are not read.
-const NOT_YET_READ: [&str; 4] = ["ControllerSet", "MarkerSet", "ComponentSet", "components"];
+const NOT_YET_READ: [&str; 3] = ["MarkerSet", "ComponentSet", "components"];
 
 fn note_model_elements(x: &Xml, model: N, report: &mut Report) {
     for e in Xml::elements(model) {
@@ -425,10 +432,28 @@ impl OsimModel {
             coordinate_couplers: vec![],
             welds: vec![], points_on_lines: vec![],
             metabolics: vec![],
+            prescribed_controls: self
+                .controllers
+                .iter()
+                .filter(|c| c.enabled)
+                .flat_map(|c| c.controls.iter().map(|(a, f)| cadence_model::model::PrescribedControl { controller: c.name.clone(), actuator: a.clone(), function: f.clone() }))
+                .collect(),
         };
         for p in self.probes.iter().filter(|p| p.active()) {
             let m = p.to_metabolics(&model.muscles).map_err(|e| Error::new(&self.file, Some(p.line), Some(format!("<{} name=\"{}\">", p.opensim_type, p.name)), e))?;
             model.metabolics.push(m);
+        }
+        for c in self.controllers.iter().filter(|c| c.enabled) {
+            for (a, _) in &c.controls {
+                if !model.muscles.iter().any(|m| &m.name == a) && !model.forces.iter().any(|f| f.is_actuator() && f.name() == a) {
+                    return Err(Error::new(
+                        &self.file,
+                        Some(c.line),
+                        Some(format!("<{} name=\"{}\">", c.opensim_type, c.name)),
+                        format!("controller '{}' sets the control of '{a}', which is not a muscle or an actuator of the model (or it is disabled)", c.name),
+                    ));
+                }
+            }
         }
         for c in self.constraints.iter().filter(|c| c.enforced) {
             match &c.kind {

@@ -453,7 +453,8 @@ pub fn build(loaded: LoadedModel, task: &GaitTask) -> Result<GaitProblem, String
     apply_bounds(&mut problem, &task.bounds)?;
     apply_defect_scale(&mut problem, &vars, &task.defect_scale);
     // Moco's Hermite-Simpson holds controls linear within each interval.
-    problem.midpoint_interpolated_controls = vars.e.iter().chain(&vars.actuator_controls).copied().collect();
+    // A control a model controller prescribes is its function's value at the midpoints too.
+    problem.midpoint_interpolated_controls = vars.e.iter().chain(&vars.actuator_controls).copied().filter(|u| !vars.prescribed_controls.contains(u)).collect();
 
     // Effort of every control.
     let controls: Vec<(String, usize)> = model.muscles.iter().map(|m| m.name.clone()).zip(vars.e.iter().copied()).chain(actuators.iter().map(|a| a.name.clone()).zip(vars.actuator_controls.iter().copied())).collect();

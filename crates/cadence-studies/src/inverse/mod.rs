@@ -444,6 +444,9 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
             });
         }
     }
+    // The problem's time starts at the motion's first instant, t0.
+    let named: Vec<(&str, usize)> = model.muscles.iter().map(|m| m.name.as_str()).zip(muscle_vars.iter().map(|v| v.0)).chain(acts.iter().map(|a| a.name.as_str()).zip(actuator_controls.iter().copied())).collect();
+    crate::formulation::prescribe_controls(&mut problem, &model, &named, t0)?;
     problem.validate()?;
     // Check that every instant can be evaluated before anything is solved (the ends at least;
     // the transcription evaluates every collocation point).
