@@ -5,8 +5,8 @@
 For each model below, with its ConstraintSet, ControllerSet and ProbeSet removed (as in the other
 osim_*_reference.py scripts: moment arms are then plain partial derivatives, and the eval command
 does not enforce constraints either), sample 0 is the default state: every coordinate at its default
-value, every speed 0, time 0 (for the 3-D models in PATHS_ONLY without the muscle forces and
-tau_force); gait10dof18musc has a sample 1, the coordinates of one row of
+value, every speed 0, time 0 (for the 3-D models in PATHS_ONLY the muscle forces and tau_force
+of sample 0 are in <stem>_eval_forces.csv); gait10dof18musc has a sample 1, the coordinates of one row of
 subject01_walk_IK.mot (t = 0.8 s, converted from degrees by OpenSim), speeds 0, and a sample 2,
 the same pose with speeds, written to fixtures/gait10dof18musc_eval_states.sto for Cadence to
 read (paths only: with speeds OpenSim's equilibrium splits the lengthening between fibre and
@@ -61,10 +61,11 @@ MODELS = [
     ("subject_walk_scaled", os.path.join(SHARED, "moco-examples", "example3DWalking", "subject_walk_scaled.osim"), []),
     ("Falisse_et_al_2022", os.path.join(SHARED, "predsim", "Falisse_et_al_2022", "Falisse_et_al_2022.osim"), []),
 ]
-# The 3-D models (80 and 92 muscles) get paths only (no muscle forces, no tau_force), which keeps
-# their fixtures under 50 KB.
+# The 3-D models (80 and 92 muscles) get paths only in <stem>_eval.csv (no muscle forces, no
+# tau_force) and those forces in <stem>_eval_forces.csv, which keeps each file under 50 KB.
 STATES = os.path.join(FIXTURES, "gait10dof18musc_eval_states.sto")
 PATHS_ONLY = {"subject_walk_scaled", "Falisse_et_al_2022"}
+FORCE_QUANTITIES = {"tendon_force", "fiber_force", "active_fiber_force", "passive_fiber_force", "tau_force"}
 
 
 def vec(v):
@@ -222,6 +223,14 @@ def reference(stem, path, poses):
     out = os.path.join(FIXTURES, f"{stem}_eval.csv")
     write_fixture(out, rows)
     print(f"{out}: {len(rows)} values")
+    if stem in PATHS_ONLY:
+        # The forces of sample 0 in a second file.
+        state = model.initializeState()
+        full = sample(model, state, coords, names, ui, force_list, muscles, 0, 0.0, [c.getDefaultValue() for c in coords])
+        forces = [r for r in full if r[1] in FORCE_QUANTITIES]
+        out = os.path.join(FIXTURES, f"{stem}_eval_forces.csv")
+        write_fixture(out, forces)
+        print(f"{out}: {len(forces)} values")
 
 
 if __name__ == "__main__":

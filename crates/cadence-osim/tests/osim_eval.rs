@@ -66,8 +66,8 @@ type PoseSample<'a> = Option<(usize, &'a str, f64)>;
 enum Scope {
     /// Everything in the fixture.
     All,
-    /// Coordinates, body origins, inverse dynamics and muscle paths (the 3-D models' fixtures
-    /// hold no forces).
+    /// Coordinates, body origins, inverse dynamics and muscle paths (a sample whose forces
+    /// OpenSim's dynamic equilibrium splits differently: with speeds).
     Paths,
     /// Coordinates, body origins and inverse dynamics (a model whose forces the reader does not
     /// read yet).
@@ -78,7 +78,15 @@ fn compare(stem: &str, rel_path: &str, scope: Scope, pose: PoseSample) -> Option
     let forces = scope == Scope::All;
     let data = common::shared_data()?;
     let path = data.join(rel_path);
-    let fixture = read_fixture(&common::fixtures().join(format!("{stem}_eval.csv")));
+    let mut fixture = read_fixture(&common::fixtures().join(format!("{stem}_eval.csv")));
+    // The 3-D models keep their forces (sample 0) in a second file, each under 50 KB.
+    let forces_file = common::fixtures().join(format!("{stem}_eval_forces.csv"));
+    if forces_file.exists() {
+        for (k, extra) in read_fixture(&forces_file).into_iter().enumerate() {
+            fixture[k].scalar.extend(extra.scalar);
+            fixture[k].indexed.extend(extra.indexed);
+        }
+    }
     let (k, pose, time) = match pose {
         None => (0, Pose::Default, None),
         Some((k, motion, t)) => {
@@ -289,19 +297,23 @@ fn subject01_metabolics_eval_matches_opensim() {
     check("subject01_metabolics", "opensim-models/subject01_metabolics.osim", NO_WRAP);
 }
 
-/// The 3-D models: paths, bodies and inverse dynamics (their fixtures hold no forces).
-/// subject_walk_scaled: 26 of its 80 muscles wrap at the default pose. Measured on those:
-/// lengths within 6.3e-6 m (gaslat_l/r; 3.3e-7 m gasmed), moment arms within 2.2e-6 m of -dL/dq
-/// of OpenSim's length (gaslat's computeMomentArm is 1.5e-2 m from both).
+/// The 3-D models, their forces from `<stem>_eval_forces.csv`. subject_walk_scaled: 26 of its
+/// 80 muscles wrap at the default pose. Measured on those: lengths within 6.3e-6 m (gaslat_l/r;
+/// 3.3e-7 m gasmed), moment arms within 2.2e-6 m of -dL/dq of OpenSim's length (gaslat's
+/// computeMomentArm is 1.5e-2 m from both), muscle forces within 5.5e-5 relative, generalised
+/// forces within 0.53 relative (OpenSim applies gaslat's tension through that moment arm); on
+/// the other muscles forces within 5.7e-8.
 #[test]
-fn subject_walk_scaled_paths_match_opensim() {
-    let wrap = WrapBounds { length: 1e-5, moment_arm: 5e-6, force: 0.0, generalized: 0.0 };
-    check_scope("subject_walk_scaled", "moco-examples/example3DWalking/subject_walk_scaled.osim", wrap, None, Scope::Paths);
+fn subject_walk_scaled_eval_matches_opensim() {
+    let wrap = WrapBounds { length: 1e-5, moment_arm: 5e-6, force: 1e-4, generalized: 0.6 };
+    check_scope("subject_walk_scaled", "moco-examples/example3DWalking/subject_walk_scaled.osim", wrap, None, Scope::All);
 }
 
+/// Falisse 2022 (92 Thelen muscles, no wrapping): measured muscle forces and the other force
+/// elements' generalised forces within 1.9e-8 relative.
 #[test]
-fn falisse_2022_paths_match_opensim() {
-    check_scope("Falisse_et_al_2022", "predsim/Falisse_et_al_2022/Falisse_et_al_2022.osim", NO_WRAP, None, Scope::Paths);
+fn falisse_2022_eval_matches_opensim() {
+    check_scope("Falisse_et_al_2022", "predsim/Falisse_et_al_2022/Falisse_et_al_2022.osim", NO_WRAP, None, Scope::All);
 }
 
 /// Accelerations given in a pose file (`<coordinate>_acceleration` columns) enter the inverse
