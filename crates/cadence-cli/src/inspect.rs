@@ -157,6 +157,7 @@ pub fn summary(m: &OsimModel) -> String {
             MuscleParams::DeGrooteFregly2016(p) => p.pennation_angle_at_optimal,
             MuscleParams::Millard2012(p) => p.pennation_angle_at_optimal,
             MuscleParams::Thelen2003(p) => p.pennation_angle_at_optimal,
+            MuscleParams::Schutte1993(p) => p.pennation_angle_at_optimal,
         };
         let off = if mu.applies_force { "" } else { "  (disabled)" };
         let _ = writeln!(

@@ -106,6 +106,12 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
         lay.a.push(prob.add_state(VarSpec::new(format!("{}_activation", m.name), bounds.activation[0], bounds.activation[1])));
     }
     let fiber_states = bounds.fiber_length_states;
+    if let Some(m) = model.muscles.iter().find(|m| !fiber_states && !m.has_tendon_force_form()) {
+        return Err(format!(
+            "muscle '{}' (Schutte1993Muscle_Deprecated) has only OpenSim's fibre-length state, not the implicit formulation's tendon-force state: use task.formulation = \"explicit\", or replace the muscles with DeGrooteFregly2016 ones (model.muscles = \"degroote\")",
+            m.name
+        ));
+    }
     for m in &model.muscles {
         lay.ft.push((m.compliant() && !fiber_states).then(|| {
             prob.add_state(VarSpec::new(format!("{}_tendon_force", m.name), bounds.tendon_force[0], bounds.tendon_force[1]))

@@ -58,6 +58,9 @@ pub enum ActivationDynamics {
     DeGroote2016 { tau_act: f64, tau_deact: f64, smoothing: f64 },
     /// [`first_order_activation_derivative`].
     FirstOrder { tau_act: f64, tau_deact: f64 },
+    /// OpenSim's Schutte1993Muscle_Deprecated: `(e - a)(activation1 e + activation2) /
+    /// time_scale` when `e >= a`, else `(e - a) activation2 / time_scale`.
+    Schutte1993 { activation1: f64, activation2: f64, time_scale: f64 },
 }
 
 impl Default for ActivationDynamics {
@@ -80,6 +83,10 @@ impl ActivationDynamics {
             ActivationDynamics::FirstOrder { tau_act, tau_deact } => {
                 first_order_activation_derivative(e, a, tau_act, tau_deact)
             }
+            ActivationDynamics::Schutte1993 { activation1, activation2, time_scale } => {
+                let rate = if e.re() >= a.re() { e * activation1 + activation2 } else { T::cst(activation2) };
+                (e - a) * rate / time_scale
+            }
         }
     }
 
@@ -95,6 +102,12 @@ impl ActivationDynamics {
                 (tau_act, tau_deact)
             }
             ActivationDynamics::FirstOrder { tau_act, tau_deact } => (tau_act, tau_deact),
+            ActivationDynamics::Schutte1993 { activation1, activation2, time_scale } => {
+                if !(activation1.is_finite() && activation2.is_finite() && activation2 > 0.0 && time_scale.is_finite() && time_scale > 0.0) {
+                    return Err(format!("'{owner}': activation1 must be finite, activation2 and time_scale positive, found {activation1}, {activation2}, {time_scale}"));
+                }
+                return Ok(());
+            }
         };
         for (what, v) in [("activation_time_constant", ta), ("deactivation_time_constant", td)] {
             if !(v.is_finite() && v > 0.0) {

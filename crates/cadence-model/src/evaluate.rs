@@ -74,6 +74,10 @@ impl Muscle {
                 let l_m = m.equilibrium_fiber_length(a, l_mt)?;
                 Ok(self.fiber_length_explicit(a, l_mt, v_mt, l_m))
             }
+            MuscleModel::Schutte1993(m) => {
+                let l_m = m.equilibrium_fiber_length(a, l_mt)?;
+                Ok(self.fiber_length_explicit(a, l_mt, v_mt, l_m))
+            }
         }
     }
 }

@@ -10,6 +10,7 @@ use crate::force::ForceElement;
 use crate::metabolics::Metabolics;
 use crate::multibody::{Multibody, PointConstraint};
 use crate::muscle::millard::Millard2012Equilibrium;
+use crate::muscle::schutte::Schutte1993;
 use crate::muscle::thelen::Thelen2003;
 use crate::muscle::{fiber_length, DeGrooteFregly2016, MuscleOutput};
 use crate::path::GeometryPath;
@@ -23,6 +24,9 @@ pub enum MuscleModel {
     Millard2012(Box<Millard2012Equilibrium>),
     /// OpenSim Thelen2003Muscle (state: fibre length).
     Thelen2003(Thelen2003),
+    /// OpenSim Schutte1993Muscle_Deprecated (state: fibre length; no rigid-tendon or
+    /// tendon-force form: formulations that need those refuse it).
+    Schutte1993(Schutte1993),
 }
 
 /// A muscle-tendon unit: its path, its force model and its activation dynamics.
@@ -40,6 +44,7 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => m.max_isometric_force,
             MuscleModel::Millard2012(m) => m.max_isometric_force(),
             MuscleModel::Thelen2003(m) => m.max_isometric_force,
+            MuscleModel::Schutte1993(m) => m.max_isometric_force,
         }
     }
     /// Optimal fibre length (m).
@@ -48,6 +53,7 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => m.optimal_fiber_length,
             MuscleModel::Millard2012(m) => m.optimal_fiber_length(),
             MuscleModel::Thelen2003(m) => m.optimal_fiber_length,
+            MuscleModel::Schutte1993(m) => m.optimal_fiber_length,
         }
     }
     /// Maximal contraction velocity (optimal fibre lengths per second).
@@ -56,6 +62,7 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => m.max_contraction_velocity,
             MuscleModel::Millard2012(m) => m.params().max_contraction_velocity,
             MuscleModel::Thelen2003(m) => m.max_contraction_velocity,
+            MuscleModel::Schutte1993(m) => m.max_contraction_velocity,
         }
     }
     /// True when the tendon is compliant (the muscle then has a normalised tendon force state).
@@ -64,7 +71,13 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => !m.ignore_tendon_compliance,
             MuscleModel::Millard2012(m) => !m.ignore_tendon_compliance(),
             MuscleModel::Thelen2003(m) => !m.ignore_tendon_compliance,
+            // The model has no rigid-tendon form.
+            MuscleModel::Schutte1993(_) => true,
         }
+    }
+    /// False for a model whose compliant tendon has only the fibre-length form (Schutte 1993).
+    pub fn has_tendon_force_form(&self) -> bool {
+        !matches!(self.model, MuscleModel::Schutte1993(_))
     }
     /// Make the tendon rigid (OpenSim's `ignore_tendon_compliance = true`).
     pub fn set_rigid_tendon(&mut self) -> Result<(), String> {
@@ -72,6 +85,9 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => m.ignore_tendon_compliance = true,
             MuscleModel::Millard2012(m) => **m = m.modified(|p| p.ignore_tendon_compliance = true).map_err(|e| format!("'{}': {e}", self.name))?,
             MuscleModel::Thelen2003(m) => m.ignore_tendon_compliance = true,
+            MuscleModel::Schutte1993(_) => {
+                return Err(format!("'{}': a Schutte1993Muscle_Deprecated has no rigid-tendon form (replace it with a DeGrooteFregly2016 muscle first: model.muscles = \"degroote\")", self.name))
+            }
         }
         Ok(())
     }
@@ -82,6 +98,8 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => m.tendon_force_rigid(a, l_mt, v_mt),
             MuscleModel::Millard2012(m) => m.tendon_force_rigid(a, l_mt, v_mt),
             MuscleModel::Thelen2003(m) => m.tendon_force_rigid(a, l_mt, v_mt),
+            // Never rigid (`compliant` is true and `set_rigid_tendon` refuses): no output.
+            MuscleModel::Schutte1993(m) => m.fiber_velocity_explicit(a, l_mt, v_mt, T::cst(f64::NAN)),
         }
     }
     /// Compliant-tendon state in implicit form (normalised tendon force and its derivative).
@@ -90,6 +108,8 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => m.compliant_implicit(a, l_mt, v_mt, f_t, df_t),
             MuscleModel::Millard2012(m) => m.compliant_implicit(a, l_mt, v_mt, f_t, df_t),
             MuscleModel::Thelen2003(m) => m.compliant_implicit(a, l_mt, v_mt, f_t, df_t),
+            // No tendon-force form: the formulations refuse it (`Muscle::has_tendon_force_form`).
+            MuscleModel::Schutte1993(m) => m.fiber_velocity_explicit(a, l_mt, v_mt, T::cst(f64::NAN)),
         }
     }
     /// Compliant tendon with the fibre length as the state (OpenSim's `fiber_length` state of
@@ -100,6 +120,7 @@ impl Muscle {
             MuscleModel::DeGrooteFregly2016(m) => fiber_length::degroote_fiber_velocity_explicit(m, a, l_mt, v_mt, l_m),
             MuscleModel::Millard2012(m) => m.fiber_velocity_explicit(a, l_mt, v_mt, l_m),
             MuscleModel::Thelen2003(m) => m.fiber_velocity_explicit(a, l_mt, v_mt, l_m),
+            MuscleModel::Schutte1993(m) => m.fiber_velocity_explicit(a, l_mt, v_mt, l_m),
         }
     }
     /// Fibre-length state in implicit form: the fibre velocity `v_m` is a control and
@@ -111,6 +132,7 @@ impl Muscle {
             }
             MuscleModel::Millard2012(m) => m.fiber_length_implicit(a, l_mt, v_mt, l_m, v_m),
             MuscleModel::Thelen2003(m) => m.fiber_length_implicit(a, l_mt, v_mt, l_m, v_m),
+            MuscleModel::Schutte1993(m) => m.fiber_length_implicit(a, l_mt, v_mt, l_m, v_m),
         }
     }
 }
@@ -216,6 +238,7 @@ impl Model {
                 MuscleModel::DeGrooteFregly2016(d) => d.validate()?,
                 MuscleModel::Millard2012(d) => d.validate()?,
                 MuscleModel::Thelen2003(d) => d.validate()?,
+                MuscleModel::Schutte1993(d) => d.validate()?,
             }
         }
         for c in &self.constraints {

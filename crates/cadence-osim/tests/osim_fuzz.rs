@@ -219,8 +219,9 @@ fn mutated_force_sections_never_panic() {
     // Contact, path and expression forces.
     let forces = std::fs::read_to_string(common::fixtures().join("forces4.osim")).unwrap();
     fuzz("forces4.osim", &forces, 300, 6);
-    // Several contact parameter sets; welds, couplers and points on lines.
-    for (name, seed) in [("contact4.osim", 7), ("constraints4.osim", 8)] {
+    // Several contact parameter sets; welds, couplers and points on lines; a prescribed
+    // controller; Schutte 1993 muscles.
+    for (name, seed) in [("contact4.osim", 7), ("constraints4.osim", 8), ("controller4.osim", 9), ("schutte4.osim", 10)] {
         let text = std::fs::read_to_string(common::fixtures().join(name)).unwrap();
         fuzz(name, &text, 200, seed);
     }

@@ -15,6 +15,8 @@ pub fn replace_with_degroote(muscle: &Muscle) -> Muscle {
         MuscleModel::DeGrooteFregly2016(_) => return muscle.clone(),
         MuscleModel::Millard2012(m) => (m.to_degroote(), m.degroote_activation_dynamics()),
         MuscleModel::Thelen2003(m) => (m.to_degroote(), m.degroote_activation_dynamics()),
+        // Moco keeps only Millard's and Thelen's time constants; others get De Groote's defaults.
+        MuscleModel::Schutte1993(m) => (m.to_degroote(), ActivationDynamics::default()),
     };
     Muscle {
         name: muscle.name.clone(),

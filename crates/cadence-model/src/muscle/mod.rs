@@ -10,6 +10,7 @@ pub mod degroote;
 pub mod fiber_length;
 pub mod millard;
 pub mod pennation;
+pub mod schutte;
 pub mod thelen;
 
 pub use degroote::{CurveConstants, CurveSet, DeGrooteFregly2016};

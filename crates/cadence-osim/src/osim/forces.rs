@@ -31,6 +31,7 @@ use cadence_model::metabolics::Metabolics;
 use cadence_model::model::{Muscle, MuscleModel};
 use cadence_model::muscle::curves::{ActiveForceLengthCurve, FiberForceLengthCurve, ForceVelocityCurve, TendonForceLengthCurve};
 use cadence_model::muscle::millard::{Millard2012Equilibrium, Millard2012EquilibriumParams};
+use cadence_model::muscle::schutte::Schutte1993;
 use cadence_model::muscle::thelen::Thelen2003;
 use cadence_model::muscle::DeGrooteFregly2016;
 use cadence_model::path::GeometryPath;
@@ -73,6 +74,7 @@ impl OsimMuscle {
                 let act = m.activation_dynamics();
                 (MuscleModel::Thelen2003(m), act)
             }
+            MuscleParams::Schutte1993(m) => (MuscleModel::Schutte1993(m.clone()), m.activation_dynamics()),
         };
         Ok(Muscle { name: self.name.clone(), path: self.path.clone(), model, activation })
     }
@@ -82,6 +84,7 @@ impl OsimMuscle {
             MuscleParams::DeGrooteFregly2016(m) => m.max_isometric_force,
             MuscleParams::Millard2012(m) => m.max_isometric_force,
             MuscleParams::Thelen2003(m) => m.max_isometric_force,
+            MuscleParams::Schutte1993(m) => m.max_isometric_force,
         }
     }
     pub fn optimal_fiber_length(&self) -> f64 {
@@ -89,6 +92,7 @@ impl OsimMuscle {
             MuscleParams::DeGrooteFregly2016(m) => m.optimal_fiber_length,
             MuscleParams::Millard2012(m) => m.optimal_fiber_length,
             MuscleParams::Thelen2003(m) => m.optimal_fiber_length,
+            MuscleParams::Schutte1993(m) => m.optimal_fiber_length,
         }
     }
     pub fn tendon_slack_length(&self) -> f64 {
@@ -96,6 +100,7 @@ impl OsimMuscle {
             MuscleParams::DeGrooteFregly2016(m) => m.tendon_slack_length,
             MuscleParams::Millard2012(m) => m.tendon_slack_length,
             MuscleParams::Thelen2003(m) => m.tendon_slack_length,
+            MuscleParams::Schutte1993(m) => m.tendon_slack_length,
         }
     }
 }
@@ -105,6 +110,7 @@ pub enum MuscleParams {
     DeGrooteFregly2016(DeGrooteFregly2016),
     Millard2012(MillardParams),
     Thelen2003(ThelenParams),
+    Schutte1993(Schutte1993),
 }
 
 /// The properties of an OpenSim `Millard2012EquilibriumMuscle` as written in the file; `None`
@@ -416,7 +422,8 @@ pub struct Forces {
     pub probes: Vec<MetabolicsProbe>,
 }
 
-const MUSCLE_TYPES: [&str; 3] = ["Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFregly2016Muscle"];
+/// `Schutte1993Muscle` is OpenSim 3's name for `Schutte1993Muscle_Deprecated`.
+const MUSCLE_TYPES: [&str; 5] = ["Millard2012EquilibriumMuscle", "Thelen2003Muscle", "DeGrooteFregly2016Muscle", "Schutte1993Muscle_Deprecated", "Schutte1993Muscle"];
 
 /// The other force types [`read_forces`] turns into model forces.
 const FORCE_TYPES: [&str; 13] = [
@@ -796,6 +803,26 @@ fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &st
                 tendon_force_length: tfl.try_into().expect("4 properties"),
             })
         }
+        "Schutte1993Muscle_Deprecated" | "Schutte1993Muscle" => {
+            let curve = |tag: &str| super::functions::function_property(x, node, tag);
+            let m = Schutte1993 {
+                name: name.to_string(),
+                max_isometric_force: fmax,
+                optimal_fiber_length: lopt,
+                tendon_slack_length: lts,
+                pennation_angle_at_optimal: alpha,
+                max_contraction_velocity: finite_positive(x, node, "max_contraction_velocity", Some(10.0))?,
+                time_scale: finite_positive(x, node, "time_scale", Some(0.1))?,
+                activation1: x.scalar(node, "activation1", Some(7.667))?,
+                activation2: finite_positive(x, node, "activation2", Some(1.459854))?,
+                damping: finite_positive(x, node, "damping", Some(0.1))?,
+                tendon_force_length_curve: curve("tendon_force_length_curve")?.unwrap_or_else(schutte_default_tendon_curve),
+                active_force_length_curve: curve("active_force_length_curve")?.unwrap_or_else(schutte_default_active_curve),
+                passive_force_length_curve: curve("passive_force_length_curve")?,
+            };
+            m.validate().map_err(|e| x.err(node, e))?;
+            MuscleParams::Schutte1993(m)
+        }
         _ => {
             // Thelen2003Muscle; OpenSim 3 spelled the activation time constants activation1/2
             // in older files (still "activation_time_constant" in 3.x and 4.x).
@@ -838,6 +865,28 @@ fn read_muscle<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &st
         control_range: control_range(x, node, [0.0, 1.0])?,
         degroote_time_constants,
     })
+}
+
+/// OpenSim 4.6's default Schutte1993Muscle_Deprecated tendon curve (normalised force against
+/// strain; SimmSpline knots from Schutte1993Muscle_Deprecated::constructProperties), for files
+/// that leave it out.
+fn schutte_default_tendon_curve() -> Function1 {
+    let x = [-10.0, -0.002, -0.001, 0.0, 0.00131, 0.00281, 0.00431, 0.00581, 0.00731, 0.00881, 0.0103, 0.0118, 0.0123, 9.2, 9.201, 9.202, 20.0];
+    let y = [0.0, 0.0, 0.0, 0.0, 0.0108, 0.0257, 0.0435, 0.0652, 0.0915, 0.123, 0.161, 0.208, 0.227, 345.0, 345.0, 345.0, 345.0];
+    Function1::Spline(super::functions::simm_spline(&x, &y).expect("OpenSim's knots"))
+}
+
+/// OpenSim 4.6's default Schutte1993Muscle_Deprecated active force-length curve (same source).
+fn schutte_default_active_curve() -> Function1 {
+    let x = [
+        -5.307692, -4.307692, -1.923077, -0.884615, -0.269231, 0.230769, 0.461538, 0.52725, 0.62875, 0.71875, 0.86125, 1.045, 1.2175, 1.43875, 1.5, 1.615385, 2.0,
+        2.961538, 3.692308, 5.461538, 9.901902,
+    ];
+    let y = [
+        0.012188, 0.021899, 0.036466, 0.052493, 0.075312, 0.114158, 0.157859, 0.226667, 0.636667, 0.856667, 0.95, 0.993333, 0.77, 0.246667, 0.193821, 0.133252,
+        0.072683, 0.044417, 0.036341, 0.021899, 0.007332,
+    ];
+    Function1::Spline(super::functions::simm_spline(&x, &y).expect("OpenSim's knots"))
 }
 
 /// A `SmoothSphereHalfSpaceForce` and the `ContactSphere` / `ContactHalfSpace` its sockets name.
