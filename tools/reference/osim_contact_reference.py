@@ -16,6 +16,10 @@ coordinate, and the force's record values (getRecordLabels / getRecordValues: fo
 about each body's origin, in ground, on each body). Ten seeded samples around a pose where every
 pair overlaps; the first is out of contact everywhere.
 
+contact4_mesh.osim and contact4_mesh_forces.csv: the same, with a ContactMesh (tetra.obj, a
+tetrahedron) on ball2 in parameter set B. Simbody's HuntCrossleyForce computes point contacts
+only, so OpenSim applies no force between the mesh and anything: the records equal contact4's.
+
 Run from the repository root:  python3 tools/reference/osim_contact_reference.py
 """
 
@@ -27,6 +31,18 @@ import opensim as osim
 from osim_fixture import FIXTURES, FREE, custom_joint, run, write_as_opensim, write_fixture
 
 MODEL = os.path.join(FIXTURES, "contact4.osim")
+MESH_MODEL = os.path.join(FIXTURES, "contact4_mesh.osim")
+MESH = os.path.join(FIXTURES, "tetra.obj")
+# A closed tetrahedron, faces wound outward.
+TETRA = """v 0 0 0
+v 0.05 0 0
+v 0 0.05 0
+v 0 0 0.05
+f 1 3 2
+f 1 2 4
+f 1 4 3
+f 2 3 4
+"""
 BALLS = ["ball1", "ball2"]
 AXES = ["rx", "ry", "rz", "tx", "ty", "tz"]
 
@@ -37,7 +53,10 @@ def parameters(geometry, stiffness, dissipation, static, dynamic, viscous):
             f"<dynamic_friction>{dynamic}</dynamic_friction><viscous_friction>{viscous}</viscous_friction></HuntCrossleyForce::ContactParameters>")
 
 
-def contact4_model():
+def contact4_model(path):
+    """contact4.osim, or (path MESH_MODEL) the same with a ContactMesh on ball2 in set B."""
+    mesh = path == MESH_MODEL
+    mesh_geometry = '<ContactMesh name="ball2_mesh"><socket_frame>/bodyset/ball2</socket_frame><location>-0.02 -0.07 -0.02</location><filename>tetra.obj</filename></ContactMesh>' if mesh else ""
     text = f"""<?xml version="1.0" encoding="UTF-8" ?>
 <OpenSimDocument Version="40000"><Model name="contact4">
 <gravity>0 -9.80665 0</gravity>
@@ -52,21 +71,24 @@ def contact4_model():
 <ContactSphere name="ball2_sphere"><socket_frame>/bodyset/ball2</socket_frame><location>0 0 0</location><radius>0.04</radius></ContactSphere>
 <ContactHalfSpace name="floor"><socket_frame>/ground</socket_frame><location>0.1 0 -0.05</location><orientation>0.05 -0.1 -1.5707963267948966</orientation></ContactHalfSpace>
 <ContactHalfSpace name="wall"><socket_frame>/ground</socket_frame><location>0.3 0 0</location><orientation>0 0.2 0.1</orientation></ContactHalfSpace>
-</objects></ContactGeometrySet>
+{mesh_geometry}</objects></ContactGeometrySet>
 <ForceSet name="forceset"><objects><HuntCrossleyForce name="contact">
 <HuntCrossleyForce::ContactParametersSet name="contact_parameters"><objects>
 {parameters("ball1_sphere floor", 2000000, 1.5, 0.9, 0.7, 0.3)}
-{parameters("ball2_sphere wall", 500000, 0.8, 0.6, 0.4, 0)}
+{parameters("ball2_sphere wall" + (" ball2_mesh" if mesh else ""), 500000, 0.8, 0.6, 0.4, 0)}
 </objects></HuntCrossleyForce::ContactParametersSet>
 <transition_velocity>0.15</transition_velocity></HuntCrossleyForce>
 </objects></ForceSet>
 </Model></OpenSimDocument>
 """
-    write_as_opensim(text, MODEL, strip_comments=True)
+    if mesh:
+        with open(MESH, "w") as f:
+            f.write(TETRA)
+    write_as_opensim(text, path, strip_comments=True, beside=[MESH] if mesh else [])
 
 
 def contact4(stem, path):
-    contact4_model()
+    contact4_model(path)
     model = osim.Model(path)
     state = model.initSystem()
     cs = model.getCoordinateSet()
@@ -95,4 +117,4 @@ def contact4(stem, path):
 
 
 if __name__ == "__main__":
-    run([("contact4", MODEL)], contact4)
+    run([("contact4", MODEL), ("contact4_mesh", MESH_MODEL)], contact4)

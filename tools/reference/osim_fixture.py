@@ -4,6 +4,7 @@ format (sample,quantity,name,index,value; values as Python reprs) and the comman
 import csv
 import os
 import re
+import shutil
 import sys
 import tempfile
 
@@ -24,14 +25,17 @@ SHARED_MODELS = [
 ]
 
 
-def write_as_opensim(text, out, strip_comments=False):
+def write_as_opensim(text, out, strip_comments=False, beside=()):
     """Write the model XML `text` as OpenSim 4.6 reads and prints it back, so that a fixture
     model is OpenSim's own file; `strip_comments` drops OpenSim's property comments (most of
-    the file) and keeps the elements."""
+    the file) and keeps the elements; `beside` are files the model reads (meshes), copied next
+    to the draft."""
     with tempfile.TemporaryDirectory() as d:
         draft = os.path.join(d, os.path.basename(out))
         with open(draft, "w") as f:
             f.write(text)
+        for extra in beside:
+            shutil.copy(extra, d)
         model = osim.Model(draft)
         model.initSystem()
         model.printToXML(out)

@@ -9,13 +9,25 @@ use cadence_osim::{read_osim, ReadOptions};
 
 #[test]
 fn hunt_crossley_with_several_parameter_sets_matches_opensim() {
-    let model = read_osim(common::fixtures().join("contact4.osim"), &ReadOptions { strict: true, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
+    check("contact4");
+}
+
+/// The same with a ContactMesh on ball2, deep in the floor: OpenSim applies no force to it.
+#[test]
+fn hunt_crossley_applies_no_force_to_a_mesh_as_in_opensim() {
+    let model = read_osim(common::fixtures().join("contact4_mesh.osim"), &ReadOptions { strict: true, ..Default::default() }).unwrap();
+    assert!(model.report.warnings.iter().any(|n| n.note.contains("'ball2_mesh' is a ContactMesh")), "{}", model.report);
+    check("contact4_mesh");
+}
+
+fn check(stem: &str) {
+    let model = read_osim(common::fixtures().join(format!("{stem}.osim")), &ReadOptions { strict: true, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
     let mb = &model.multibody;
     let ForceElement::HuntCrossleyForce(hc) = &model.forces[0].element else { panic!("not a HuntCrossleyForce") };
     // ball1-floor, ball1-ball2, ball1-wall, floor-ball2, ball2-wall: two half-spaces never meet.
     assert_eq!(hc.contacts.len(), 5);
     assert_eq!(hc.contacts.iter().filter(|c| matches!(c.geometry, ContactPair::SphereSphere(_))).count(), 1);
-    let refs = common::read_fixture(&common::fixtures().join("contact4_forces.csv"));
+    let refs = common::read_fixture(&common::fixtures().join(format!("{stem}_forces.csv")));
     let (mut worst, mut loaded) = (0.0f64, 0);
     let mut active = vec![0; hc.contacts.len()];
     for (k, s) in refs.iter().enumerate() {
@@ -41,7 +53,7 @@ fn hunt_crossley_with_several_parameter_sets_matches_opensim() {
             }
         }
     }
-    println!("{loaded} of {} ball samples loaded, contacts active in {active:?} samples; force and torque within {worst:.1e} (relative to 1 + |F|)", 2 * refs.len());
+    println!("{stem}: {loaded} of {} ball samples loaded, contacts active in {active:?} samples; force and torque within {worst:.1e} (relative to 1 + |F|)", 2 * refs.len());
     assert_eq!(loaded, 18, "every ball is loaded in every sample but the first");
     assert!(active.iter().all(|&n| n >= 2), "every pair must be compared in contact: {active:?}");
     assert!(worst < 1e-12, "{worst}");

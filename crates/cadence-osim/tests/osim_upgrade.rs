@@ -243,10 +243,10 @@ fn strict_lists_every_unsupported_item_grouped() {
         "<ElasticFoundationForce name=\"b1\"/>\n\t\t\t\t<ElasticFoundationForce name=\"b2\"/>\n\t\t\t\t<HuntCrossleyForce name=\"heel_contact\">",
         1,
     );
-    // A contact with a mesh is not represented: one more unsupported type.
+    // A contact with an ellipsoid is not represented: one more unsupported type.
     let text = text.replacen("<geometry>heel floor</geometry>", "<geometry>heel sole</geometry>", 1).replacen(
         "<ContactSphere name=\"heel\">",
-        "<ContactMesh name=\"sole\">\n\t\t\t\t\t<body_name>shank</body_name>\n\t\t\t\t\t<filename>sole.obj</filename>\n\t\t\t\t</ContactMesh>\n\t\t\t\t<ContactSphere name=\"heel\">",
+        "<ContactEllipsoid name=\"sole\">\n\t\t\t\t\t<body_name>shank</body_name>\n\t\t\t\t\t<radii>0.05 0.02 0.03</radii>\n\t\t\t\t</ContactEllipsoid>\n\t\t\t\t<ContactSphere name=\"heel\">",
         1,
     );
     let lenient = parse(&text, false).unwrap();
@@ -257,7 +257,7 @@ fn strict_lists_every_unsupported_item_grouped() {
     assert!(e.message.starts_with(&format!("unsupported (strict mode): {n} unsupported items of ")), "{e}");
     assert!(e.message.contains("\n  ElasticFoundationForce (2):\n    line "), "{e}");
     assert!(e.message.contains(&format!("line {} 'b2'", line_of(&text, "\"b2\""))), "{e}");
-    assert!(e.message.contains("\n  HuntCrossleyForce (1):") && e.message.contains("geometry 'sole' is a ContactMesh"), "{e}");
+    assert!(e.message.contains("\n  HuntCrossleyForce (1):") && e.message.contains("geometry 'sole' is a ContactEllipsoid"), "{e}");
     for note in &lenient.report.unsupported {
         assert!(e.message.contains(&format!("line {}", note.line)), "{note} missing from {e}");
     }

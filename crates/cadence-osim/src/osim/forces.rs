@@ -941,8 +941,8 @@ fn smooth_contact<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: 
 
 /// A HuntCrossleyForce: every geometry its parameter sets name, with that set's parameters,
 /// and a contact for every pair of them on different bodies that Simbody's HuntCrossleyForce
-/// computes (sphere on half-space, sphere on sphere; two half-spaces never meet). `Ok(Err)`
-/// (with the reason) when it names geometry of another kind (meshes, ellipsoids, ...), which
+/// computes (sphere on half-space, sphere on sphere; two half-spaces never meet; a mesh gets no
+/// force from it). `Ok(Err)` (with the reason) when it names geometry of another kind, which
 /// OpenSim reads but this reader does not represent.
 fn hunt_crossley<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &str, report: &mut Report) -> Result<Result<HuntCrossleyForce, String>, Error> {
     let x = ctx.x;
@@ -973,6 +973,13 @@ fn hunt_crossley<'b, 'i>(ctx: &PathContext<'_, 'b, 'i>, node: N<'b, 'i>, name: &
             let c = Xml::child(p, "geometry").expect("it has names");
             let found = contact_geometry(ctx, gname).ok_or_else(|| x.err_in(p, c, format!("no contact geometry named '{gname}' in the model")))?;
             let tag = found.tag_name().name();
+            if tag == "ContactMesh" {
+                // Simbody's HuntCrossleyForce computes point contacts only; a mesh's contacts are
+                // of another kind and get no force (checked against OpenSim 4.6).
+                let note = format!("geometry '{gname}' is a ContactMesh: OpenSim's HuntCrossleyForce applies no force to mesh contacts (Simbody computes point contacts only), so it is left out, as OpenSim leaves it");
+                report.warnings.push(Note { element: "HuntCrossleyForce".into(), name: name.to_string(), line: x.line(p), note });
+                continue;
+            }
             if tag != "ContactSphere" && tag != "ContactHalfSpace" {
                 return Ok(Err(format!("geometry '{gname}' is a {tag}; only ContactSphere and ContactHalfSpace contacts are represented")));
             }
