@@ -46,6 +46,10 @@ fn controller_errors_are_located() {
     let m = parse(&off).unwrap();
     assert!(m.report.warnings.iter().any(|n| n.element == "PrescribedController" && n.note.contains("not enabled")));
     assert!(m.to_model().unwrap().prescribed_controls.is_empty());
+    // OpenSim 3's spelling of the list reads the same.
+    let v3 = text.replacen("<socket_actuators>/forceset/tau_b /forceset/flexor /forceset/tau_a</socket_actuators>", "<actuator_list>tau_b flexor tau_a</actuator_list>", 1);
+    assert_ne!(v3, text);
+    assert_eq!(parse(&v3).unwrap().to_model().unwrap().prescribed_controls, parse(&text).unwrap().to_model().unwrap().prescribed_controls);
     // A controls file is not read: unsupported, and an error in strict mode.
     let file = text.replacen("<PrescribedController name=\"schedule\">", "<PrescribedController name=\"schedule\">\n<controls_file>c.sto</controls_file>", 1);
     let m = parse(&file).unwrap();

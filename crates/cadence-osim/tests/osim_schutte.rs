@@ -56,3 +56,26 @@ fn schutte_muscles_match_opensim() {
     assert!(worst_rate < 1e-10, "{worst_rate}");
     assert!(worst_eq <= 0.01, "{worst_eq}");
 }
+
+/// OpenSim 3's spelling: the class named `Schutte1993Muscle`, its curves wrapped in their
+/// property elements. Read as the same muscles.
+#[test]
+fn opensim3_spelling_reads_the_same() {
+    let text = common::fixture_text("schutte4.osim");
+    let mut v3 = text.replace("Schutte1993Muscle_Deprecated", "Schutte1993Muscle");
+    for curve in ["tendon_force_length_curve", "active_force_length_curve", "passive_force_length_curve"] {
+        let open = format!("<SimmSpline name=\"{curve}\">");
+        let Some(start) = v3.find(&open) else { continue };
+        let end = start + v3[start..].find("</SimmSpline>").unwrap() + "</SimmSpline>".len();
+        let inner = v3[start..end].replacen(&open, "<SimmSpline>", 1);
+        v3 = format!("{}<{curve}>{inner}</{curve}>{}", &v3[..start], &v3[end..]);
+    }
+    assert!(v3.contains("<tendon_force_length_curve><SimmSpline>"));
+    let parse = |t: &str| cadence_osim::osim::parse_osim(t, std::path::Path::new("s.osim"), &ReadOptions::default()).unwrap().to_model().unwrap();
+    let (a, b) = (parse(&text), parse(&v3));
+    for (x, y) in a.muscles.iter().zip(&b.muscles) {
+        let (MuscleModel::Schutte1993(x), MuscleModel::Schutte1993(y)) = (&x.model, &y.model) else { panic!("{}: not a Schutte muscle", x.name) };
+        assert_eq!(x, y);
+    }
+    assert_eq!(a.muscles.len(), 2);
+}
