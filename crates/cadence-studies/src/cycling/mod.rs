@@ -354,10 +354,15 @@ pub fn build(loaded: LoadedModel, task: &CyclingTask) -> Result<CyclingProblem, 
         model.crank = Some(Crank { coordinate: crank, load: load.build()? });
     }
     if let Some(b) = task.activation_switch_smoothing {
+        let mut smoothed = 0;
         for m in &mut model.muscles {
             if let cadence_model::activation::ActivationDynamics::FirstOrder { tau_act, tau_deact } = m.activation {
                 m.activation = cadence_model::activation::ActivationDynamics::DeGroote2016 { tau_act, tau_deact, smoothing: b };
+                smoothed += 1;
             }
+        }
+        if smoothed == 0 {
+            return Err("task.activation_switch_smoothing: no muscle of this model has OpenSim's first-order activation dynamics (Millard2012, Thelen2003) to smooth".into());
         }
     }
     let metabolics = MetabolicsSpec::resolve_task(task.metabolics.as_ref(), &model, &mut warnings)?;
