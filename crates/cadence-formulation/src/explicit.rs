@@ -142,7 +142,7 @@ pub fn explicit_problem(model: Arc<Model>, duration: Duration, opts: &ExplicitOp
             scale: 1.0,
         });
     }
-    let named: Vec<(&str, usize)> = model.muscles.iter().map(|m| m.name.as_str()).zip(lay.e.iter().copied()).chain(opts.actuators.iter().map(|a| a.name.as_str()).zip(lay.actuator_controls.iter().copied())).collect();
+    let named = lay.named_controls(&model, &opts.actuators);
     lay.prescribed_controls = prescribe_controls(&mut prob, &model, &named, 0.0)?;
     Ok((prob, lay))
 }

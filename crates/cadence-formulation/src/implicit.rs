@@ -329,7 +329,7 @@ fn acceleration_variables_problem(model: Arc<Model>, duration: Duration, bounds:
             });
         }
     }
-    let named: Vec<(&str, usize)> = model.muscles.iter().map(|m| m.name.as_str()).zip(lay.e.iter().copied()).chain(bounds.actuators.iter().map(|a| a.name.as_str()).zip(lay.actuator_controls.iter().copied())).collect();
+    let named = lay.named_controls(&model, &bounds.actuators);
     lay.prescribed_controls = prescribe_controls(&mut prob, &model, &named, 0.0)?;
     Ok((prob, lay))
 }

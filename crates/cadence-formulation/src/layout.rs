@@ -1,6 +1,8 @@
 //! Where the formulation's variables are in the problem, and how the model's coordinates group
 //! into blocks.
 
+use crate::actuator::TaskActuator;
+use cadence_model::model::Model;
 use cadence_model::multibody::Multibody;
 
 /// Indices of the formulation's variables in the problem.
@@ -31,6 +33,15 @@ pub struct VariableLayout {
     /// Auxiliary control per coordinate holding the muscles' generalised force (explicit
     /// formulation; `None` for coordinates no muscle spans).
     pub muscle_generalized_force: Vec<Option<usize>>,
+}
+
+impl VariableLayout {
+    /// Each muscle's excitation and each task actuator's control, by name (what a model
+    /// controller names).
+    pub fn named_controls<'a>(&self, model: &'a Model, actuators: &'a [TaskActuator]) -> Vec<(&'a str, usize)> {
+        let muscles = model.muscles.iter().map(|m| m.name.as_str()).zip(self.e.iter().copied());
+        muscles.chain(actuators.iter().map(|a| a.name.as_str()).zip(self.actuator_controls.iter().copied())).collect()
+    }
 }
 
 /// Coordinates grouped by the subtree of ground they move: the inverse dynamics of one group does

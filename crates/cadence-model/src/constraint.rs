@@ -196,40 +196,45 @@ impl<'a> Holonomic<'a> {
             Holonomic::PointOnLine(c) => c.position_error(kin).to_vec(),
         }
     }
-    fn error_at<T: Real>(&self, mb: &Multibody, q: &[T]) -> Vec<T> {
+    /// The position error at `q`, with the kinematics of the bodies `mask` keeps.
+    fn error_at<T: Real>(&self, mb: &Multibody, mask: &[bool], q: &[T]) -> Vec<T> {
         let zero = vec![T::zero(); q.len()];
-        let mask = mb.body_mask(&self.bodies());
-        let kin = mb.kinematics_masked(q, &zero, &zero, Some(&mask));
+        let kin = mb.kinematics_masked(q, &zero, &zero, Some(mask));
         self.position_error(q, &kin)
+    }
+    fn mask(&self, mb: &Multibody) -> Vec<bool> {
+        mb.body_mask(&self.bodies())
     }
     /// `d phi / dt = J qdot`, from the position error along `q + eps qdot`.
     pub fn velocity_error<T: Real>(&self, mb: &Multibody, q: &[T], qd: &[T]) -> Vec<T> {
         let x: Vec<Dual<T>> = q.iter().zip(qd).map(|(&re, &du)| Dual { re, du }).collect();
-        self.error_at(mb, &x).into_iter().map(|e| e.du).collect()
+        self.error_at(mb, &self.mask(mb), &x).into_iter().map(|e| e.du).collect()
     }
     /// `d^2 phi / dt^2 = J qddot + qdot^T (d^2 phi / dq^2) qdot`: the mixed part of the
     /// position error along `q + (eps1 + eps2) qdot + eps1 eps2 qddot`.
     pub fn acceleration_error<T: Real>(&self, mb: &Multibody, q: &[T], qd: &[T], qdd: &[T]) -> Vec<T> {
         let x: Vec<Dual<Dual<T>>> =
             (0..q.len()).map(|i| Dual { re: Dual { re: q[i], du: qd[i] }, du: Dual { re: qd[i], du: qdd[i] } }).collect();
-        self.error_at(mb, &x).into_iter().map(|e| e.du.du).collect()
+        self.error_at(mb, &self.mask(mb), &x).into_iter().map(|e| e.du.du).collect()
     }
     /// `J^T lambda` restricted to `coords`: one forward-mode pass per coordinate.
     pub fn jacobian_transpose_product<T: Real>(&self, mb: &Multibody, q: &[T], coords: &[usize], lambda: &[T]) -> Vec<T> {
+        let mask = self.mask(mb);
         coords
             .iter()
             .map(|&c| {
                 let x: Vec<Dual<T>> = q.iter().enumerate().map(|(i, &re)| Dual { re, du: if i == c { T::one() } else { T::zero() } }).collect();
-                self.error_at(mb, &x).iter().zip(lambda).fold(T::zero(), |s, (e, &l)| s + e.du * l)
+                self.error_at(mb, &mask, &x).iter().zip(lambda).fold(T::zero(), |s, (e, &l)| s + e.du * l)
             })
             .collect()
     }
     /// The Jacobian's rows over every coordinate.
     pub fn jacobian<T: Real>(&self, mb: &Multibody, q: &[T]) -> Vec<Vec<T>> {
         let mut rows = vec![vec![T::zero(); q.len()]; self.len()];
+        let mask = self.mask(mb);
         for c in self.coordinates(mb) {
             let x: Vec<Dual<T>> = q.iter().enumerate().map(|(i, &re)| Dual { re, du: if i == c { T::one() } else { T::zero() } }).collect();
-            for (r, e) in self.error_at(mb, &x).iter().enumerate() {
+            for (r, e) in self.error_at(mb, &mask, &x).iter().enumerate() {
                 rows[r][c] = e.du;
             }
         }

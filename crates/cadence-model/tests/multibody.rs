@@ -88,7 +88,7 @@ fn constrained_four_bar_keeps_constraint_acceleration_zero() {
     // A configuration roughly near the constraint (only accelerations are checked).
     let q = [-0.3, -0.9];
     let qd = [0.2, -0.1];
-    let (qdd, lambda) = mb.forward_dynamics_constrained(&q, &qd, &[0.0, 0.0], &[], &[c.clone()]);
+    let (qdd, lambda) = mb.forward_dynamics_constrained(&q, &qd, &[0.0, 0.0], &[], &[c.clone()], &[]);
     let k = mb.kinematics(&q, &qd, &qdd);
     let acc = c.acceleration_error(&mb, &k);
     assert!(acc[0].abs() < 1e-10 && acc[1].abs() < 1e-10);

@@ -44,7 +44,7 @@ fn weld_coupler_and_point_on_line_match_opensim_accelerations() {
                 worst[1] = worst[1].max(e.abs());
             }
         }
-        let (qdd, lambda) = mb.forward_dynamics_with_constraints(&q, &qd, &zero, &[], &model.constraints, &holonomic);
+        let (qdd, lambda) = mb.forward_dynamics_constrained(&q, &qd, &zero, &[], &model.constraints, &holonomic);
         assert_eq!(lambda.len(), 9);
         let scale = expected.iter().fold(1.0f64, |m, v| m.max(v.abs()));
         for (c, (a, b)) in qdd.iter().zip(&expected).enumerate() {

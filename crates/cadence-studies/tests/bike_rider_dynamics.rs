@@ -42,7 +42,7 @@ fn constrained_rider_round_trip() {
     let q = [0.4, 0.9, -1.3, 0.1, 0.5, -0.6, -0.2];
     let qd = [9.0, 1.5, -2.0, 3.0, -1.0, 2.5, 0.7];
     let tau = [5.0, -20.0, 15.0, 3.0, 12.0, -8.0, 1.0];
-    let (qdd, lambda) = mb.forward_dynamics_constrained(&q, &qd, &tau, &[], &m.constraints);
+    let (qdd, lambda) = mb.forward_dynamics_constrained(&q, &qd, &tau, &[], &m.constraints, &[]);
     let k = mb.kinematics(&q, &qd, &qdd);
     let mut loads = vec![];
     let mut off = 0;

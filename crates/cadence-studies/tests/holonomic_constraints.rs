@@ -108,7 +108,7 @@ fn solved_motion_keeps_welds_couplers_and_points_on_lines() {
         }
         let mut tau = vec![0.0; nq];
         tau[0] = u[lay.actuator_controls[0]];
-        let (expected, _) = mb.forward_dynamics_with_constraints(&q, &qd, &tau, &[], &[], &holonomic);
+        let (expected, _) = mb.forward_dynamics_constrained(&q, &qd, &tau, &[], &[], &holonomic);
         fd = fd.max(qdd.iter().zip(&expected).fold(0.0, |m, (a, b)| m.max((a - b).abs())));
     }
     println!("{} iterations, objective {:.6}; constraints kept within {phi:.1e}, accelerations within {fd:.1e} rad/s^2 of forward dynamics", sol.iterations, sol.objective);

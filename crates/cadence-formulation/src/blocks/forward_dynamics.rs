@@ -57,7 +57,7 @@ impl VectorFn for ForwardDynamicsBlock {
         let qdd = if self.model.constraints.is_empty() {
             mb.forward_dynamics(q, qd, &tau, &loads)
         } else {
-            mb.forward_dynamics_constrained(q, qd, &tau, &loads, &self.model.constraints).0
+            mb.forward_dynamics_constrained(q, qd, &tau, &loads, &self.model.constraints, &[]).0
         };
         out.copy_from_slice(&qdd);
     }

@@ -9,24 +9,11 @@ use super::tree::Multibody;
 use crate::scalar::Real;
 
 impl Multibody {
-    /// Forward dynamics with holonomic point constraints (Lagrange multipliers): returns
-    /// `(qdd, lambda)` where `lambda` are the constraint forces on body A of each constraint
-    /// along its directions.
+    /// Forward dynamics with holonomic constraints (Lagrange multipliers): returns
+    /// `(qdd, lambda)`. `lambda` holds the point constraints' forces on body A along their
+    /// directions, then the multipliers of the welds, couplers and points on lines in the order
+    /// given, each pushing along its position error's gradient (`M qdd = tau - bias + J^T lambda`).
     pub fn forward_dynamics_constrained<T: Real>(
-        &self,
-        q: &[T],
-        qd: &[T],
-        tau: &[T],
-        loads: &[BodyLoad<T>],
-        constraints: &[PointConstraint],
-    ) -> (Vec<T>, Vec<T>) {
-        self.forward_dynamics_with_constraints(q, qd, tau, loads, constraints, &[])
-    }
-
-    /// [`Multibody::forward_dynamics_constrained`] with welds, couplers and points on lines as
-    /// well: their multipliers follow the point constraints' in `lambda`, in the order given,
-    /// each pushing along its position error's gradient (`M qdd = tau - bias + J^T lambda`).
-    pub fn forward_dynamics_with_constraints<T: Real>(
         &self,
         q: &[T],
         qd: &[T],

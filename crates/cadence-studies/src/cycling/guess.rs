@@ -372,7 +372,7 @@ pub fn trajectory_from_files(
                 }
                 loads.extend(applied.loads);
             }
-            let (_, lambda) = mb.forward_dynamics_constrained(&q, &qd, &tau, &loads, &model.constraints);
+            let (_, lambda) = mb.forward_dynamics_constrained(&q, &qd, &tau, &loads, &model.constraints, &[]);
             for (j, &l) in vars.lambda.iter().flatten().enumerate() {
                 controls[k][l] = lambda[j] / vars.lambda_scale;
             }
