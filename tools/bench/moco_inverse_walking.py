@@ -24,6 +24,12 @@ gastrocnemius x0.87 (gasmed_r and gaslat_r), tibialis_anterior x0.37 (tibant_r).
 Usage (any working directory):
   python3 tools/bench/moco_inverse_walking.py [--data DIR] [--out DIR]
       [--variant inverse|emg] [--no-function-based-paths] [--tolerance T]
+      [--compliant-tendons]
+
+--compliant-tendons drops ModOpIgnoreTendonCompliance and adds
+ModOpUseImplicitTendonComplianceDynamicsDGF, then makes rigid the tendons whose
+slack length is shorter than the optimal fibre length (Cadence's
+walking-compliant.toml, `rigid_tendons = "slack-below-optimal-fiber-length"`).
 
 Writes OUT/moco_solution.sto (with the prescribed kinematics inserted, as
 MocoInverse.solve() does), OUT/moco_setup.json (every setting and model number
@@ -107,14 +113,17 @@ def bounds(b):
     return [b.getLower(), b.getUpper()]
 
 
-def model_operators(data, fbp):
+def model_operators(data, fbp, compliant=False):
     # (class, args) so the same list both builds the processor and documents it.
     ops = [("ModOpAddExternalLoads", [os.path.join(data, "grf_walk.xml")]),
            ("ModOpReplaceJointsWithWelds", [["mtp_r", "mtp_l"]]),
-           ("ModOpAddResiduals", [250.0, 50.0, 1.0]),
-           ("ModOpIgnoreTendonCompliance", []),
-           ("ModOpReplaceMusclesWithDeGrooteFregly2016", []),
-           ("ModOpIgnorePassiveFiberForcesDGF", []),
+           ("ModOpAddResiduals", [250.0, 50.0, 1.0])]
+    if not compliant:
+        ops.append(("ModOpIgnoreTendonCompliance", []))
+    ops.append(("ModOpReplaceMusclesWithDeGrooteFregly2016", []))
+    if compliant:
+        ops.append(("ModOpUseImplicitTendonComplianceDynamicsDGF", []))
+    ops += [("ModOpIgnorePassiveFiberForcesDGF", []),
            ("ModOpScaleActiveFiberForceCurveWidthDGF", [1.5])]
     if fbp:
         ops.append(("ModOpReplacePathsWithFunctionBasedPaths",
@@ -182,6 +191,7 @@ def describe(args, ops, inverse, study, model_path):
     return {
         "opensim_version": osim.GetVersionAndDate(),
         "variant": args.variant,
+        "compliant_tendons": args.compliant_tendons,
         "data_dir": args.data,
         "model_file": "subject_walk_scaled.osim",
         "model_operators": [{"operator": n, "args": a} for n, a in ops],
@@ -246,6 +256,7 @@ def main():
     # MocoInverse's convergence and constraint tolerance (its default 1e-3), to compare the
     # tools' optima rather than where each stops.
     ap.add_argument("--tolerance", type=float, default=1e-3)
+    ap.add_argument("--compliant-tendons", action="store_true")
     args = ap.parse_args()
     args.data = os.path.abspath(args.data)
     out = os.path.abspath(args.out)
@@ -256,10 +267,21 @@ def main():
     os.chdir(out)
     osim.Logger.removeFileSink()  # no opensim.log
 
-    ops = model_operators(args.data, not args.no_function_based_paths)
+    ops = model_operators(args.data, not args.no_function_based_paths,
+                          args.compliant_tendons)
     processor = osim.ModelProcessor(os.path.join(args.data, "subject_walk_scaled.osim"))
     for name, a in ops:
         processor.append(make_op(name, a))
+    if args.compliant_tendons:
+        # Rigid where the tendon slack length is below the optimal fibre length.
+        model = processor.process()
+        muscles = model.updMuscles()
+        for i in range(muscles.getSize()):
+            m = osim.DeGrooteFregly2016Muscle.safeDownCast(muscles.get(i))
+            if m.get_tendon_slack_length() < m.get_optimal_fiber_length():
+                m.set_ignore_tendon_compliance(True)
+        model.finalizeConnections()
+        processor = osim.ModelProcessor(model)
     inverse = osim.MocoInverse()
     inverse.setModel(processor)
     inverse.setKinematics(osim.TableProcessor(os.path.join(args.data, "coordinates.sto")))

@@ -56,6 +56,15 @@ impl Muscle {
             MuscleModel::Schutte1993(m) => m.optimal_fiber_length,
         }
     }
+    /// Tendon slack length (m).
+    pub fn tendon_slack_length(&self) -> f64 {
+        match &self.model {
+            MuscleModel::DeGrooteFregly2016(m) => m.tendon_slack_length,
+            MuscleModel::Millard2012(m) => m.tendon_slack_length(),
+            MuscleModel::Thelen2003(m) => m.tendon_slack_length,
+            MuscleModel::Schutte1993(m) => m.tendon_slack_length,
+        }
+    }
     /// Maximal contraction velocity (optimal fibre lengths per second).
     pub fn max_contraction_velocity(&self) -> f64 {
         match &self.model {

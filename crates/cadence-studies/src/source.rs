@@ -63,8 +63,9 @@ pub struct ModelEdits {
     /// Point-to-point springs (by name) to replace by point constraints between the same two
     /// points (ground x and y directions): the pedal as a closed loop instead of a stiff spring.
     pub springs_to_constraints: Vec<String>,
-    /// Make every tendon rigid (OpenSim's `ignore_tendon_compliance`).
-    pub rigid_tendons: bool,
+    /// Which tendons to make rigid (OpenSim's `ignore_tendon_compliance`): `true` every one
+    /// (Moco's `ModOpIgnoreTendonCompliance`), a list of muscles, or a rule ([`RigidTendons`]).
+    pub rigid_tendons: RigidTendons,
     /// Move one joint's location in its parent (`[model.move_joint]`): on Park's model, moving
     /// the `ground_pelvis` weld moves the saddle relative to the bottom bracket.
     pub move_joint: Option<JointMove>,
@@ -94,6 +95,87 @@ pub struct ModelEdits {
     pub coordinate_actuators: Vec<crate::model_additions::AddedActuators>,
     /// `[[model.coordinate_forces]]`: ExpressionBasedCoordinateForces added (passive joint torques).
     pub coordinate_forces: Vec<crate::model_additions::AddedCoordinateForce>,
+}
+
+/// `model.rigid_tendons`: `false` (as the file has them), `true` (every tendon), a list of
+/// muscle names, or `"slack-below-optimal-fiber-length"`: rigid where the tendon slack length
+/// is shorter than the optimal fibre length, compliant elsewhere (Clancy et al.'s choice for
+/// cycling: a short tendon stretches too little for its compliance to matter).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum RigidTendons {
+    All(bool),
+    Muscles(Vec<String>),
+    SlackBelowOptimalFiberLength,
+}
+
+impl Default for RigidTendons {
+    fn default() -> Self {
+        RigidTendons::All(false)
+    }
+}
+
+impl RigidTendons {
+    /// The rule's spelling in a study file.
+    pub const RULE: &'static str = "slack-below-optimal-fiber-length";
+
+    /// True unless it leaves every tendon as the file has it.
+    pub fn is_set(&self) -> bool {
+        !matches!(self, RigidTendons::All(false))
+    }
+
+    /// Make the chosen tendons rigid.
+    pub fn apply(&self, model: &mut Model) -> Result<(), String> {
+        let chosen: Vec<bool> = match self {
+            RigidTendons::All(all) => vec![*all; model.muscles.len()],
+            RigidTendons::SlackBelowOptimalFiberLength => model.muscles.iter().map(|m| m.tendon_slack_length() < m.optimal_fiber_length()).collect(),
+            RigidTendons::Muscles(names) => {
+                let mut chosen = vec![false; model.muscles.len()];
+                for n in names {
+                    let k = model.muscle_index(n).ok_or_else(|| {
+                        let have: Vec<&str> = model.muscles.iter().map(|m| m.name.as_str()).collect();
+                        format!("model.rigid_tendons: the model has no muscle '{n}' (it has {})", have.join(", "))
+                    })?;
+                    chosen[k] = true;
+                }
+                chosen
+            }
+        };
+        for (m, _) in model.muscles.iter_mut().zip(chosen).filter(|(_, c)| *c) {
+            m.set_rigid_tendon()?;
+        }
+        Ok(())
+    }
+}
+
+impl<'de> Deserialize<'de> for RigidTendons {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = RigidTendons;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "true, false, a list of muscle names or \"{}\"", RigidTendons::RULE)
+            }
+            fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<RigidTendons, E> {
+                Ok(RigidTendons::All(v))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<RigidTendons, E> {
+                if v == RigidTendons::RULE {
+                    Ok(RigidTendons::SlackBelowOptimalFiberLength)
+                } else {
+                    Err(E::custom(format!("rigid_tendons = \"{v}\" is not a rule: expected true, false, a list of muscle names or \"{}\"", RigidTendons::RULE)))
+                }
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<RigidTendons, A::Error> {
+                let mut names = vec![];
+                while let Some(n) = seq.next_element::<String>()? {
+                    names.push(n);
+                }
+                Ok(RigidTendons::Muscles(names))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[model.move_joint]`: a translation added to a joint's location in its parent body's frame
@@ -184,7 +266,7 @@ pub fn apply_edits(model: &mut Model, edits: &ModelEdits) -> Result<(), String> 
     if edits.remove_muscles {
         let other = [
             (edits.muscles != MuscleChoice::AsFile, "model.muscles"),
-            (edits.rigid_tendons, "model.rigid_tendons"),
+            (edits.rigid_tendons.is_set(), "model.rigid_tendons"),
             (edits.ignore_passive_fiber_forces, "model.ignore_passive_fiber_forces"),
             (edits.active_force_width_scale.is_some(), "model.active_force_width_scale"),
             (edits.function_based_paths.is_some(), "model.function_based_paths"),
@@ -203,11 +285,7 @@ pub fn apply_edits(model: &mut Model, edits: &ModelEdits) -> Result<(), String> 
     if edits.muscles == MuscleChoice::Degroote {
         model.muscles = model.muscles.iter().map(cadence_model::muscle::convert::replace_with_degroote).collect();
     }
-    if edits.rigid_tendons {
-        for m in &mut model.muscles {
-            m.set_rigid_tendon()?;
-        }
-    }
+    edits.rigid_tendons.apply(model)?;
     if edits.ignore_passive_fiber_forces || edits.active_force_width_scale.is_some() {
         let key = if edits.ignore_passive_fiber_forces { "model.ignore_passive_fiber_forces" } else { "model.active_force_width_scale" };
         if let Some(w) = edits.active_force_width_scale.filter(|w| !(w.is_finite() && *w >= 1.0)) {
@@ -321,5 +399,36 @@ mod tests {
         assert!(e.contains("no joint 'seat'") && e.contains("saddle"), "{e}");
         let far = ModelEdits { move_joint: Some(JointMove { joint: "saddle".into(), dy_m: 2.0, ..Default::default() }), ..Default::default() };
         assert!(apply_edits(&mut model, &far).unwrap_err().contains("model.move_joint.dy_m = 2"));
+    }
+
+    /// `model.rigid_tendons` as a list makes exactly those tendons rigid, as the rule exactly
+    /// those with a slack length below the optimal fibre length; an unknown muscle is named with
+    /// the model's; the study file's spellings read as these.
+    #[test]
+    fn rigid_tendons_by_name_and_by_rule() {
+        let params = BikeRiderParams { compliant_tendons: true, ..Default::default() };
+        let (model, _) = bike_rider::build(&params, default_rider_load()).unwrap();
+        assert!(model.muscles.iter().all(|m| m.compliant()));
+        let name = model.muscles[1].name.clone();
+        let mut named = model.clone();
+        RigidTendons::Muscles(vec![name.clone()]).apply(&mut named).unwrap();
+        for (k, m) in named.muscles.iter().enumerate() {
+            assert_eq!(m.compliant(), k != 1, "{}", m.name);
+        }
+        let mut ruled = model.clone();
+        RigidTendons::SlackBelowOptimalFiberLength.apply(&mut ruled).unwrap();
+        let short = model.muscles.iter().filter(|m| m.tendon_slack_length() < m.optimal_fiber_length()).count();
+        assert!(short > 0 && short < model.muscles.len(), "the rider has both kinds ({short})");
+        for m in &ruled.muscles {
+            assert_eq!(m.compliant(), m.tendon_slack_length() >= m.optimal_fiber_length(), "{}", m.name);
+        }
+        let e = RigidTendons::Muscles(vec!["sol".into()]).apply(&mut model.clone()).unwrap_err();
+        assert!(e.contains("no muscle 'sol'") && e.contains(&name), "{e}");
+        let read = |v: &str| toml::from_str::<ModelEdits>(&format!("rigid_tendons = {v}"));
+        assert_eq!(read("true").unwrap().rigid_tendons, RigidTendons::All(true));
+        assert_eq!(read("[\"a\", \"b\"]").unwrap().rigid_tendons, RigidTendons::Muscles(vec!["a".into(), "b".into()]));
+        assert_eq!(read("\"slack-below-optimal-fiber-length\"").unwrap().rigid_tendons, RigidTendons::SlackBelowOptimalFiberLength);
+        let e = read("\"short\"").unwrap_err().to_string();
+        assert!(e.contains("\"short\" is not a rule") && e.contains("slack-below-optimal-fiber-length"), "{e}");
     }
 }

@@ -106,6 +106,85 @@ fn knee_load_goal_lowers_the_knee_force() {
     assert_eq!(row, j2.outputs.rows.len(), "every mesh point compared");
 }
 
+/// Compliant tendons (`examples/inverse3d/walking-compliant.toml`): the 46 muscles whose tendon
+/// slack length is at least their optimal fibre length get a normalised tendon force state and
+/// its rate; the solve converges, the coordinate equilibrium and each compliant tendon's
+/// fibre-tendon equilibrium hold at the mesh points, the tendon forces reported are `F_max f_t`,
+/// and with the knee-load goal the reaction the goal sees (affine in the tendon forces) is the
+/// one computed from the solution's tensions.
+#[test]
+fn compliant_tendons_in_the_inverse_task() {
+    let Some(d) = data() else { return };
+    // The rate weight is refused where every tendon is rigid.
+    let rigid = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d/walking.toml");
+    let mut weighted = study::load(&rigid, Some(&d)).unwrap();
+    let study::Task::Inverse(task) = &mut weighted.study.task else { unreachable!("an inverse study") };
+    task.tendon_force_rate_weight = Some(1e-6);
+    let e = run::run_inverse(&weighted, &mut run::Quiet).err().unwrap();
+    assert!(e.contains("task.tendon_force_rate_weight") && e.contains("rigid"), "{e}");
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d/walking-compliant.toml");
+    let mut loaded = study::load(&file, Some(&d)).unwrap();
+    let study::Task::Inverse(task) = &mut loaded.study.task else { unreachable!("an inverse study") };
+    task.joint_load.push(cadence_studies::inverse::joint_load::JointLoadGoal { joint: "walker_knee_r".into(), weight: 1e-7 });
+    let r = run::run_inverse(&loaded, &mut run::Quiet).unwrap();
+    let sol = &r.solution;
+    let p = &r.problem;
+    println!("{:?} {} it, objective {:.6}, {:.2} s, {:?}", sol.status, sol.iterations, sol.objective, sol.timing.total_s, sol.size);
+    assert!(matches!(sol.status, Status::Optimal), "{:?}", sol.status);
+    let compliant: Vec<usize> = (0..p.model.muscles.len()).filter(|&m| p.tendon_vars[m].is_some()).collect();
+    assert_eq!(compliant.len(), 46);
+    for (k, m) in p.model.muscles.iter().enumerate() {
+        assert_eq!(p.tendon_vars[k].is_some(), m.tendon_slack_length() >= m.optimal_fiber_length(), "{}", m.name);
+        assert_eq!(m.compliant(), p.tendon_vars[k].is_some(), "{}", m.name);
+    }
+    // Per point: 80 activations and excitations, 29 actuator controls, 46 tendon forces and rates.
+    assert_eq!(sol.size.variables, 115 * (80 + 80 + 29 + 46 + 46));
+    assert!(r.outputs.max_equilibrium_error < 1e-6, "{}", r.outputs.max_equilibrium_error);
+    let traj = &sol.trajectory;
+    let col = |name: &str| r.outputs.labels.iter().position(|l| l == name).unwrap();
+    let state = |v: cadence_ocp::VarRef, i: usize| match v {
+        cadence_ocp::VarRef::State(k) => traj.states[i][k],
+        other => unreachable!("{other:?}"),
+    };
+    let mut row = 0;
+    let mut worst_residual: f64 = 0.0;
+    for (i, &t) in traj.time.iter().enumerate() {
+        if !r.outputs.rows.get(row).is_some_and(|x| (x[0] - p.initial_time - t).abs() < 1e-12) {
+            continue;
+        }
+        let data = p.prescribed.at(t).unwrap();
+        for &m in &compliant {
+            let (f, df) = p.tendon_vars[m].unwrap();
+            let (a, ft, rate) = (traj.states[i][p.muscle_vars[m].1], traj.states[i][f], traj.controls[i][df]);
+            let mp = &data.muscles[m];
+            let res = p.model.muscles[m].compliant_implicit(a, mp.length, mp.lengthening_speed, ft, rate).equilibrium_residual;
+            worst_residual = worst_residual.max(res.abs());
+            let name = &p.model.muscles[m].name;
+            let reported = r.outputs.rows[row][col(&format!("{name}_tendon_force"))];
+            assert!((reported - ft * p.model.muscles[m].max_isometric_force()).abs() < 1e-9 * (1.0 + reported), "{name}");
+        }
+        // The goal's knee reaction against the outputs'.
+        let (j, muscles) = &p.prescribed.load_joints[0];
+        let rc = &data.reactions[0];
+        let mut f = rc.c;
+        for (g, &m) in rc.g.iter().zip(muscles) {
+            let x = state(p.tension_var(m), i);
+            (0..3).for_each(|c| f[c] += g[c] * x);
+        }
+        let name = &p.model.multibody.joints[*j].name;
+        let out: Vec<f64> = ["x", "y", "z"].iter().map(|a| r.outputs.rows[row][col(&format!("{name}_reaction_force_{a}"))]).collect();
+        let (m1, m2) = (f.iter().map(|v| v * v).sum::<f64>().sqrt(), out.iter().map(|v| v * v).sum::<f64>().sqrt());
+        assert!((m1 - m2).abs() <= 1e-9 * (1.0 + m2), "{name} at {t}: goal {m1}, outputs {m2}");
+        row += 1;
+    }
+    assert_eq!(row, r.outputs.rows.len(), "every mesh point compared");
+    // The fibre-tendon equilibrium at the solver's constraint tolerance (1e-3).
+    println!("largest tendon equilibrium residual at the mesh points {worst_residual:.2e}");
+    assert!(worst_residual < 1e-3, "{worst_residual}");
+    let rate_terms = sol.terms.iter().filter(|(n, _)| n.starts_with("tendon force rate")).count();
+    assert_eq!(rate_terms, 46);
+}
+
 /// Moco's EMG-tracking variant (`examples/inverse3d/walking-emg.toml`): the tracked excitations
 /// follow their scaled EMG more closely than without the goal, and the solve converges.
 #[test]
@@ -162,12 +241,12 @@ fn function_based_paths_bring_the_objective_to_mocos() {
 }
 
 /// The inverse problems' blocks (the balance with its 80 muscles' tensions, function-based
-/// paths, the knee-load goal) differentiated on the tape equal their dual-number derivatives,
+/// paths, the compliant tendons' equilibrium, the knee-load goal) differentiated on the tape equal their dual-number derivatives,
 /// at the static-optimisation guess moved off itself.
 #[test]
 fn inverse_blocks_tape_matches_dual_numbers() {
     let Some(d) = data() else { return };
-    for name in ["walking.toml", "walking-function-paths.toml"] {
+    for name in ["walking.toml", "walking-function-paths.toml", "walking-compliant.toml"] {
         let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d").join(name);
         let loaded = study::load(&file, Some(&d)).unwrap();
         let study::Task::Inverse(task) = &loaded.study.task else { unreachable!("an inverse study") };

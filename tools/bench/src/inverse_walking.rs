@@ -14,13 +14,15 @@ use std::time::Instant;
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-const USAGE: &str = "usage: bench-inverse-walking [--data DIR] [--reps N] [--no-moco] [--moco-function-based-paths] [--tolerance T]
+const USAGE: &str = "usage: bench-inverse-walking [--data DIR] [--reps N] [--no-moco] [--moco-function-based-paths] [--compliant-tendons] [--tolerance T]
 
   --data DIR                    the example3DWalking folder (default ../shared/data/moco-examples/example3DWalking)
   --reps N                      Cadence solves, best time kept (default 3)
   --no-moco                     Cadence only
   --moco-function-based-paths   both tools with the example's polynomial paths (Moco's example as
                                 published; default: the model's geometry paths)
+  --compliant-tendons           both tools with compliant tendons where the tendon slack length is at least
+                                the optimal fibre length (walking-compliant.toml; Moco's implicit mode)
   --tolerance T                 both tools' convergence and constraint tolerance (default MocoInverse's
                                 1e-3; at 1e-3 the two solvers stop at different distances from the optimum)";
 
@@ -46,7 +48,7 @@ fn main() -> ExitCode {
     let mut args = std::env::args().skip(1);
     let root = repo_root();
     let mut data = root.join("../shared/data/moco-examples/example3DWalking");
-    let (mut reps, mut moco, mut fbp) = (3usize, true, false);
+    let (mut reps, mut moco, mut fbp, mut compliant) = (3usize, true, false, false);
     let mut tolerance: Option<f64> = None;
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -54,6 +56,7 @@ fn main() -> ExitCode {
             "--reps" => reps = args.next().and_then(|v| v.parse().ok()).filter(|&n| n > 0).unwrap_or(3),
             "--no-moco" => moco = false,
             "--moco-function-based-paths" => fbp = true,
+            "--compliant-tendons" => compliant = true,
             "--tolerance" => match args.next().and_then(|v| v.parse::<f64>().ok()).filter(|t| *t > 0.0 && *t < 1.0) {
                 Some(t) => tolerance = Some(t),
                 None => {
@@ -73,7 +76,16 @@ fn main() -> ExitCode {
     }
     // Both tools solve the same problem: with --moco-function-based-paths, Moco's example as
     // published and Cadence's walking-function-paths.toml.
-    let study = root.join(if fbp { "examples/inverse3d/walking-function-paths.toml" } else { "examples/inverse3d/walking.toml" });
+    // With --compliant-tendons, walking-compliant.toml and the same tendons in Moco.
+    let study = root.join(match (fbp, compliant) {
+        (true, true) => {
+            eprintln!("--moco-function-based-paths and --compliant-tendons: give one or the other (no study has both)\n{USAGE}");
+            return ExitCode::from(2);
+        }
+        (true, false) => "examples/inverse3d/walking-function-paths.toml",
+        (false, true) => "examples/inverse3d/walking-compliant.toml",
+        (false, false) => "examples/inverse3d/walking.toml",
+    });
     let mut loaded = match cadence_studies::study::load(&study, Some(&data)) {
         Ok(l) => l,
         Err(e) => {
@@ -117,6 +129,9 @@ fn main() -> ExitCode {
     }
     if let Some(t) = tolerance {
         cmd.arg("--tolerance").arg(t.to_string());
+    }
+    if compliant {
+        cmd.arg("--compliant-tendons");
     }
     let output = match cmd.output() {
         Ok(o) => o,

@@ -5,7 +5,11 @@
 //! rest solved again (a few passes). The excitations are then the ones that make those
 //! activations under the muscle's activation dynamics (`da/dt` from the activations' central
 //! differences, each instant's `da/dt = f(e, a)` solved for `e`), so the guess nearly satisfies
-//! the defects too. The solver then starts close to the optimum instead of from a flat guess.
+//! the defects too. A compliant tendon's normalised force starts at the tension static
+//! optimisation found, its rate from the forces' central differences, and its activation is
+//! then the one that holds the fibre-tendon equilibrium at that force and rate (the residual is
+//! affine in activation). The solver then starts close to the optimum instead of from a flat
+//! guess.
 
 use super::prescribed::Prescribed;
 use super::InverseActuator;
@@ -22,6 +26,7 @@ pub fn static_optimization(
     pre: &Prescribed,
     actuators: &[InverseActuator],
     muscle_vars: &[(usize, usize)],
+    tendon_vars: &[Option<(usize, usize)>],
     actuator_controls: &[usize],
     activation_bounds: [f64; 2],
     times: &[f64],
@@ -99,12 +104,34 @@ pub fn static_optimization(
             let v = x[m].clamp(activation_bounds[0], activation_bounds[1]);
             s[a] = v;
             u[e] = v.clamp(problem.controls[e].lower, problem.controls[e].upper);
+            if let Some((f, _)) = tendon_vars[m] {
+                let mp = &p.muscles[m];
+                let spec = &problem.states[f];
+                s[f] = ((mp.tension_at_zero + mp.tension_slope * v) / model.muscles[m].max_isometric_force()).clamp(spec.lower, spec.upper);
+            }
         }
         for (k, &c) in actuator_controls.iter().enumerate() {
             u[c] = x[nm + k].clamp(problem.controls[c].lower, problem.controls[c].upper);
         }
         states.push(s);
         controls.push(u);
+    }
+    let n = times.len();
+    for (m, tv) in tendon_vars.iter().enumerate() {
+        let Some((f, df)) = *tv else { continue };
+        let a = muscle_vars[m].1;
+        for i in 0..n {
+            let (i0, i1) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            let rate = if i1 > i0 { (states[i1][f] - states[i0][f]) / (times[i1] - times[i0]) } else { 0.0 };
+            let rate = rate.clamp(problem.controls[df].lower, problem.controls[df].upper);
+            controls[i][df] = rate;
+            let mp = &pre.at(times[i]).ok()?.muscles[m];
+            let residual = |act: f64| model.muscles[m].compliant_implicit(act, mp.length, mp.lengthening_speed, states[i][f], rate).equilibrium_residual;
+            let (r0, r1) = (residual(0.0), residual(1.0));
+            if (r1 - r0).abs() > 0.0 && (r0 / (r0 - r1)).is_finite() {
+                states[i][a] = (r0 / (r0 - r1)).clamp(activation_bounds[0], activation_bounds[1]);
+            }
+        }
     }
     excitations_from_activations(problem, model, muscle_vars, times, &states, &mut controls);
     Some(Trajectory::for_problem(problem, times.to_vec(), states, controls))

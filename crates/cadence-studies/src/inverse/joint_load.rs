@@ -4,9 +4,10 @@
 //!
 //! With the motion prescribed, a joint's reaction is its motion's part (inertia, gravity, the
 //! external loads) plus each crossing muscle's tension times the reaction a unit tension makes
-//! ([`cadence_model::multibody::Multibody::load_wrenches`]); a rigid DeGroote tendon's tension
-//! is affine in activation, so the reaction force is `c + sum_m g_m a_m` at each point, with
-//! `c` and `g_m` computed once.
+//! ([`cadence_model::multibody::Multibody::load_wrenches`]). Each tension is affine in the
+//! muscle's tension variable `x_m` (a rigid DeGroote tendon's activation, a compliant tendon's
+//! normalised force), so the reaction force is `c + sum_m g_m x_m` at each point, with `c` and
+//! `g_m` computed once.
 
 use cadence_model::ad::VectorFn;
 use cadence_model::model::Model;
@@ -22,7 +23,7 @@ pub struct JointLoadGoal {
     pub weight: f64,
 }
 
-/// One joint's reaction force at one point: `c + sum_m g[m] a_m` over the joint's crossing
+/// One joint's reaction force at one point: `c + sum_m g[m] x_m` over the joint's crossing
 /// muscles (order of [`crossing_muscles`]).
 #[derive(Clone, Debug, Default)]
 pub struct AffineReaction {
@@ -48,7 +49,8 @@ pub fn crossing_muscles(model: &Model, joint: usize) -> Vec<usize> {
         .collect()
 }
 
-/// `|c + sum g_m a_m|^2`: inputs the crossing muscles' activations, parameters `[t, c, g...]`.
+/// `|c + sum g_m x_m|^2`: inputs the crossing muscles' tension variables, parameters
+/// `[t, c, g...]`.
 pub struct JointLoadBlock {
     pub n: usize,
 }
@@ -62,9 +64,9 @@ impl VectorFn for JointLoadBlock {
     }
     fn eval<T: Real>(&self, x: &[T], p: &[f64], out: &mut [T]) {
         let mut f = [T::cst(p[1]), T::cst(p[2]), T::cst(p[3])];
-        for (m, &a) in x.iter().enumerate() {
+        for (m, &xm) in x.iter().enumerate() {
             for (k, fk) in f.iter_mut().enumerate() {
-                *fk += a * p[4 + 3 * m + k];
+                *fk += xm * p[4 + 3 * m + k];
             }
         }
         out[0] = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];

@@ -55,6 +55,11 @@ pub struct InverseTask {
     /// Weight of `integral of sum of squared controls` (excitations and actuator controls; Moco's
     /// `MocoControlGoal` with exponent 2).
     pub control_effort_weight: f64,
+    /// Weight of `integral of sum of squared tendon force rates` (`d f_t/dt` of each compliant
+    /// tendon's normalised force, Clancy et al.'s `zdot` term): the rates are free controls that
+    /// need a small cost to be determined. Unset: 0.01, MocoInverse's
+    /// `implicit_auxiliary_derivatives_weight`. Refused when every tendon is rigid.
+    pub tendon_force_rate_weight: Option<f64>,
     /// Excitation and activation bounds of every muscle (Moco: `[0.01, 1]`, activations bounded
     /// as the excitations).
     pub excitation_bounds: [f64; 2],
@@ -133,6 +138,7 @@ impl Default for InverseTask {
             reserves_optimal_force: None,
             reserves_max_control: None,
             control_effort_weight: 1.0,
+            tendon_force_rate_weight: None,
             excitation_bounds: [0.01, 1.0],
             activation_bounds: [0.01, 1.0],
             initial_activation_from_excitation: true,
@@ -182,6 +188,9 @@ impl InverseTask {
                 return Err(format!("task.joint_load.weight = {} (joint '{}') is out of range: expected a positive number", g.weight, g.joint));
             }
         }
+        if let Some(w) = self.tendon_force_rate_weight.filter(|w| !(w.is_finite() && *w > 0.0)) {
+            return Err(format!("task.tendon_force_rate_weight = {w} is out of range: expected a positive number"));
+        }
         if !(self.control_effort_weight.is_finite() && self.control_effort_weight > 0.0) {
             return Err(format!("task.control_effort_weight = {} is out of range: expected a positive number", self.control_effort_weight));
         }
@@ -219,11 +228,18 @@ pub struct InverseProblem {
     pub warnings: Vec<String>,
     /// Per muscle: (excitation control, activation state).
     pub muscle_vars: Vec<(usize, usize)>,
+    /// Per muscle with a compliant tendon: (normalised tendon force state, its rate control).
+    pub tendon_vars: Vec<Option<(usize, usize)>>,
     /// Per actuator, its control.
     pub actuator_controls: Vec<usize>,
 }
 
 impl InverseProblem {
+    /// The variable muscle `m`'s tension is affine in ([`prescribed::MusclePoint::tension`]).
+    pub fn tension_var(&self, m: usize) -> VarRef {
+        tension_var(&self.muscle_vars, &self.tendon_vars, m)
+    }
+
     /// Data time of the problem's end.
     pub fn final_time(&self) -> f64 {
         match self.problem.duration {
@@ -232,6 +248,22 @@ impl InverseProblem {
         }
     }
 }
+
+/// The activation of a rigid tendon, the normalised tendon force of a compliant one.
+fn tension_var(muscle_vars: &[(usize, usize)], tendon_vars: &[Option<(usize, usize)>], m: usize) -> VarRef {
+    match tendon_vars[m] {
+        Some((f, _)) => VarRef::State(f),
+        None => VarRef::State(muscle_vars[m].1),
+    }
+}
+
+/// MocoInverse's cost weight on the tendon force rates (`implicit_auxiliary_derivatives_weight`,
+/// read from OpenSim 4.6's `MocoInverse::initialize`).
+const DEFAULT_TENDON_FORCE_RATE_WEIGHT: f64 = 0.01;
+/// Bounds of the normalised tendon force and of its rate (1/s): Moco's for DeGrooteFregly2016
+/// (`[0, 5]`) and for implicit auxiliary derivatives (`[-1000, 1000]`).
+const TENDON_FORCE_BOUNDS: [f64; 2] = [0.0, 5.0];
+const TENDON_FORCE_RATE_BOUND: f64 = 1000.0;
 
 /// The actuators: the model's coordinate actuators, then one reserve per independent coordinate
 /// without one (with `task.reserves_optimal_force`).
@@ -309,8 +341,12 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
     if !model.constraints.is_empty() || !model.welds.is_empty() || !model.points_on_lines.is_empty() || model.crank.is_some() {
         return Err("the inverse task takes models whose only constraints are coordinate couplers (this one has point, weld or point-on-line constraints, or a crank)".into());
     }
-    if let Some(m) = model.muscles.iter().find(|m| m.compliant()) {
-        return Err(format!("muscle '{}' has a compliant tendon; the inverse task needs rigid tendons so far (model.rigid_tendons = true)", m.name));
+    if let Some(m) = model.muscles.iter().find(|m| !m.has_tendon_force_form()) {
+        return Err(format!("muscle '{}' has a compliant tendon with no tendon-force form (a Schutte 1993 muscle): replace it (model.muscles = \"degroote\")", m.name));
+    }
+    let any_compliant = model.muscles.iter().any(|m| m.compliant());
+    if task.tendon_force_rate_weight.is_some() && !any_compliant {
+        return Err("task.tendon_force_rate_weight weighs the compliant tendons' force rates, and every tendon of this model is rigid (model.rigid_tendons)".into());
     }
     let table = cadence_osim::read_storage(&task.kinematics).map_err(|e| e.to_string())?;
     let columns = kinematics_columns(loaded.osim.as_ref(), &table, model);
@@ -373,10 +409,34 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
         let a = problem.add_state(VarSpec::new(format!("{}_activation", m.name), task.activation_bounds[0], task.activation_bounds[1]));
         muscle_vars.push((e, a));
     }
+    let tendon_vars: Vec<Option<(usize, usize)>> = model
+        .muscles
+        .iter()
+        .map(|m| {
+            m.compliant().then(|| {
+                let f = problem.add_state(VarSpec::new(format!("{}_tendon_force", m.name), TENDON_FORCE_BOUNDS[0], TENDON_FORCE_BOUNDS[1]));
+                let df = problem.add_control(VarSpec::new(format!("{}_tendon_force_rate", m.name), -TENDON_FORCE_RATE_BOUND, TENDON_FORCE_RATE_BOUND));
+                (f, df)
+            })
+        })
+        .collect();
     let actuator_controls: Vec<usize> = acts.iter().map(|a| problem.add_control(VarSpec::new(a.name.clone(), a.control_bounds[0], a.control_bounds[1]))).collect();
     for (k, &(e, a)) in muscle_vars.iter().enumerate() {
         let block = Arc::new(ActivationBlock { model: model.clone(), muscle: k });
         problem.dynamics.push(Dynamics { term: Term::new(format!("activation {}", model.muscles[k].name), block, vec![VarRef::Control(e), VarRef::State(a)]), states: vec![a] });
+    }
+    // A compliant tendon: d f_t/dt = its rate control, and the fibre-tendon equilibrium at
+    // every point (De Groote et al. 2016's implicit form).
+    let mut tendon_parts = vec![];
+    for (k, tv) in tendon_vars.iter().enumerate() {
+        let Some((f, df)) = *tv else { continue };
+        let name = &model.muscles[k].name;
+        problem.dynamics.push(Dynamics { term: Term::new(format!("tendon force {name}"), Arc::new(cadence_ocp::blocks::Identity(1)), vec![VarRef::Control(df)]), states: vec![f] });
+        let block = Arc::new(balance::TendonEquilibrium { model: model.clone(), muscle: k });
+        let (pre, b) = (prescribed.clone(), block.clone());
+        let params: cadence_ocp::ParamFn = Arc::new(move |t| b.params(&pre, t));
+        let vars = vec![VarRef::State(muscle_vars[k].1), VarRef::State(f), VarRef::Control(df)];
+        tendon_parts.push(PathPart { term: Term::new(format!("tendon equilibrium {name}"), block, vars).with_params(params), rows: vec![tendon_parts.len()], coef: 1.0 });
     }
     // One equilibrium row per independent coordinate: what its actuators and the muscles
     // spanning it apply equals what the motion requires.
@@ -391,30 +451,37 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
         }
         for (m, spanned) in prescribed.spanned_rows.iter().enumerate() {
             if spanned.contains(&r) {
-                inputs.push(BalanceInput::Muscle(m));
-                vars.push(VarRef::State(muscle_vars[m].1));
+                inputs.push(BalanceInput::Muscle { muscle: m, affine: Balance::is_affine(&model, m) });
+                vars.push(tension_var(&muscle_vars, &tendon_vars, m));
             }
         }
         let name = &model.multibody.coordinates[c].name;
         if inputs.is_empty() {
             return Err(format!("coordinate '{name}' has no muscle and no actuator to move it: add reserves (task.reserves_optimal_force)"));
         }
-        let affine = inputs.iter().all(|i| !matches!(i, BalanceInput::Muscle(m) if !Balance::is_affine(&model, *m)));
-        let block = Arc::new(Balance { model: model.clone(), row: r, inputs, affine });
+        let block = Arc::new(Balance { model: model.clone(), row: r, inputs });
         let (pre, b) = (prescribed.clone(), block.clone());
         let params: cadence_ocp::ParamFn = Arc::new(move |t| b.params(&pre, t));
         parts.push(PathPart { term: Term::new(format!("equilibrium {name}"), block, vars).with_params(params), rows: vec![r], coef: 1.0 });
     }
     let n = rows.coordinates.len();
     problem.path.push(PathConstraint { name: "equilibrium".into(), parts, lower: vec![0.0; n], upper: vec![0.0; n], points: Points::All, scale: 1.0 });
-    // Effort: every control squared, one term each (Moco's MocoControlGoal, exponent 2).
+    if !tendon_parts.is_empty() {
+        let n = tendon_parts.len();
+        problem.path.push(PathConstraint { name: "tendon equilibrium".into(), parts: tendon_parts, lower: vec![0.0; n], upper: vec![0.0; n], points: Points::All, scale: 1.0 });
+    }
+    // Effort: every excitation and actuator control squared, one term each (Moco's
+    // MocoControlGoal, exponent 2); the tendon force rates have their own weight.
     let square = Arc::new(PowerSum { n: 1, exponent: 2.0 });
+    let rates: Vec<usize> = tendon_vars.iter().flatten().map(|v| v.1).collect();
+    let rate_weight = task.tendon_force_rate_weight.unwrap_or(DEFAULT_TENDON_FORCE_RATE_WEIGHT);
     for (i, c) in problem.controls.clone().iter().enumerate() {
-        problem.costs.push(Cost { term: Term::new(format!("effort {}", c.name), square.clone(), vec![VarRef::Control(i)]), weight: task.control_effort_weight, kind: CostKind::Integral });
+        let (what, weight) = if rates.contains(&i) { ("tendon force rate", rate_weight) } else { ("effort", task.control_effort_weight) };
+        problem.costs.push(Cost { term: Term::new(format!("{what} {}", c.name), square.clone(), vec![VarRef::Control(i)]), weight, kind: CostKind::Integral });
     }
     for (k, g) in task.joint_load.iter().enumerate() {
         let muscles = prescribed.load_joints[k].1.clone();
-        let inputs: Vec<VarRef> = muscles.iter().map(|&m| VarRef::State(muscle_vars[m].1)).collect();
+        let inputs: Vec<VarRef> = muscles.iter().map(|&m| tension_var(&muscle_vars, &tendon_vars, m)).collect();
         let pre = prescribed.clone();
         let params: cadence_ocp::ParamFn = Arc::new(move |t| match pre.at(t) {
             Ok(p) => p.reactions[k].params(),
@@ -459,12 +526,12 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
             // Every 5 ms (the transcription interpolates it onto the mesh).
             let n = ((t1 - t0) / GUESS_STEP_S).ceil() as usize + 1;
             let times: Vec<f64> = (0..n).map(|i| (t1 - t0) * i as f64 / (n - 1) as f64).collect();
-            guess::static_optimization(&problem, &prescribed, &acts, &muscle_vars, &actuator_controls, task.activation_bounds, &times)
+            guess::static_optimization(&problem, &prescribed, &acts, &muscle_vars, &tendon_vars, &actuator_controls, task.activation_bounds, &times)
                 .ok_or("the static-optimisation guess could not evaluate every instant")?
         }
     };
     let LoadedModel { osim, .. } = loaded;
-    Ok(InverseProblem { model, osim, task: task.clone(), prescribed, actuators: acts, problem, guess, initial_time: t0, warnings, muscle_vars, actuator_controls })
+    Ok(InverseProblem { model, osim, task: task.clone(), prescribed, actuators: acts, problem, guess, initial_time: t0, warnings, muscle_vars, tendon_vars, actuator_controls })
 }
 
 /// Spacing of the static-optimisation guess (s).

@@ -72,7 +72,10 @@ impl InverseProblem {
             let mut tensions = vec![];
             for (m, &(_, a)) in self.muscle_vars.iter().enumerate() {
                 let mp = &data.muscles[m];
-                let f = model.muscles[m].rigid(traj.states[p][a], mp.length, mp.lengthening_speed).tendon_force;
+                let f = match self.tendon_vars[m] {
+                    Some((ft, _)) => traj.states[p][ft] * model.muscles[m].max_isometric_force(),
+                    None => model.muscles[m].rigid(traj.states[p][a], mp.length, mp.lengthening_speed).tendon_force,
+                };
                 tensions.push(f);
                 row.push(f);
                 for (r, arm) in mp.moment_arms.iter().enumerate() {

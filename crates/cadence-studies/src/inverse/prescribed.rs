@@ -86,6 +86,10 @@ pub struct MusclePoint {
     /// itself for DeGroote muscles (affine in activation), its chord otherwise.
     pub tension_at_zero: f64,
     pub tension_slope: f64,
+    /// The tension as `tension[0] + tension[1] x` in the muscle's tension variable `x`: the
+    /// activation for a rigid tendon (the line above), the normalised tendon force for a
+    /// compliant one (`[0, F_max]`, exact).
+    pub tension: [f64; 2],
 }
 
 /// Everything known at one instant.
@@ -265,7 +269,8 @@ impl Prescribed {
                 let arms: Vec<f64> = grad.iter().map(|g| -g).collect();
                 let f0 = m.rigid(0.0, l, v).tendon_force;
                 let f1 = m.rigid(1.0, l, v).tendon_force;
-                MusclePoint { length: l, lengthening_speed: v, moment_arms: self.rows.project(model, &q, &arms), tension_at_zero: f0, tension_slope: f1 - f0 }
+                let tension = if m.compliant() { [0.0, m.max_isometric_force()] } else { [f0, f1 - f0] };
+                MusclePoint { length: l, lengthening_speed: v, moment_arms: self.rows.project(model, &q, &arms), tension_at_zero: f0, tension_slope: f1 - f0, tension }
             })
             .collect::<Vec<MusclePoint>>();
         let reactions = self.affine_reactions(&kin, &q, &passive_loads, &muscles);
@@ -293,7 +298,8 @@ impl Prescribed {
         Ok((mb.joint_reactions(&kin, &loads), kin))
     }
 
-    /// The load joints' reaction forces as `c + sum g_m a_m` (see [`super::joint_load`]).
+    /// The load joints' reaction forces as `c + sum g_m x_m` in the muscles' tension variables
+    /// (see [`super::joint_load`]).
     fn affine_reactions(&self, kin: &Kinematics<f64>, q: &[f64], external: &[BodyLoad<f64>], paths: &[MusclePoint]) -> Vec<super::joint_load::AffineReaction> {
         if self.load_joints.is_empty() {
             return vec![];
@@ -308,7 +314,7 @@ impl Prescribed {
                 let mut c = motion[*j].map(|(f, _)| v(f)).unwrap_or([0.0; 3]);
                 let mut g = vec![];
                 for &m in muscles {
-                    let (f0, slope) = (paths[m].tension_at_zero, paths[m].tension_slope);
+                    let [f0, slope] = paths[m].tension;
                     let unit = model.muscles[m].path.generalized_forces(mb, kin, q, 1.0).loads;
                     let d = mb.load_wrenches(kin, &unit)[*j].map(|(f, _)| v(f)).unwrap_or([0.0; 3]);
                     for k in 0..3 {

@@ -733,7 +733,7 @@ mod tests {
         assert!(e.message.contains("missing field `file`"), "{e}");
         // Edits apply to either source.
         let s = ok("[model]\nrigid_tendons = true\nmuscles = \"degroote\"\n");
-        assert!(s.model.edits.rigid_tendons);
+        assert_eq!(s.model.edits.rigid_tendons, crate::source::RigidTendons::All(true));
         // Input files must exist.
         let e = err("[model]\nkind = \"osim\"\nfile = \"m.osim\"\nrigid_tendons = true\n");
         assert_eq!(e.key.as_deref(), Some("model.file"), "{e}");
