@@ -97,16 +97,16 @@ pub struct ModelEdits {
     pub coordinate_forces: Vec<crate::model_additions::AddedCoordinateForce>,
 }
 
-/// `model.rigid_tendons`: `false` (as the file has them), `true` (every tendon), a list of
-/// muscle names, or `"slack-below-optimal-fiber-length"`: rigid where the tendon slack length
-/// is shorter than the optimal fibre length, compliant elsewhere (Clancy et al.'s choice for
-/// cycling: a short tendon stretches too little for its compliance to matter).
+/// `model.rigid_tendons`: `false` (as the file has them), `true` (every tendon), or a list whose
+/// entries are muscle names or the rule `"slack-below-optimal-fiber-length"`: rigid where the
+/// tendon slack length is shorter than the optimal fibre length (Clancy et al.'s choice for
+/// cycling: a short tendon stretches too little for its compliance to matter). The rule alone
+/// may be given as a string.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum RigidTendons {
     All(bool),
-    Muscles(Vec<String>),
-    SlackBelowOptimalFiberLength,
+    Chosen { slack_below_optimal_fiber_length: bool, muscles: Vec<String> },
 }
 
 impl Default for RigidTendons {
@@ -128,10 +128,9 @@ impl RigidTendons {
     pub fn apply(&self, model: &mut Model) -> Result<(), String> {
         let chosen: Vec<bool> = match self {
             RigidTendons::All(all) => vec![*all; model.muscles.len()],
-            RigidTendons::SlackBelowOptimalFiberLength => model.muscles.iter().map(|m| m.tendon_slack_length() < m.optimal_fiber_length()).collect(),
-            RigidTendons::Muscles(names) => {
-                let mut chosen = vec![false; model.muscles.len()];
-                for n in names {
+            RigidTendons::Chosen { slack_below_optimal_fiber_length: rule, muscles } => {
+                let mut chosen: Vec<bool> = model.muscles.iter().map(|m| *rule && m.tendon_slack_length() < m.optimal_fiber_length()).collect();
+                for n in muscles {
                     let k = model.muscle_index(n).ok_or_else(|| {
                         let have: Vec<&str> = model.muscles.iter().map(|m| m.name.as_str()).collect();
                         format!("model.rigid_tendons: the model has no muscle '{n}' (it has {})", have.join(", "))
@@ -154,24 +153,28 @@ impl<'de> Deserialize<'de> for RigidTendons {
         impl<'de> serde::de::Visitor<'de> for V {
             type Value = RigidTendons;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                write!(f, "true, false, a list of muscle names or \"{}\"", RigidTendons::RULE)
+                write!(f, "true, false, \"{}\" or a list of muscle names (and that rule)", RigidTendons::RULE)
             }
             fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<RigidTendons, E> {
                 Ok(RigidTendons::All(v))
             }
             fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<RigidTendons, E> {
                 if v == RigidTendons::RULE {
-                    Ok(RigidTendons::SlackBelowOptimalFiberLength)
+                    Ok(RigidTendons::Chosen { slack_below_optimal_fiber_length: true, muscles: vec![] })
                 } else {
-                    Err(E::custom(format!("rigid_tendons = \"{v}\" is not a rule: expected true, false, a list of muscle names or \"{}\"", RigidTendons::RULE)))
+                    Err(E::custom(format!("rigid_tendons = \"{v}\" is not a rule: expected true, false, \"{}\" or a list of muscle names", RigidTendons::RULE)))
                 }
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<RigidTendons, A::Error> {
-                let mut names = vec![];
+                let (mut rule, mut muscles) = (false, vec![]);
                 while let Some(n) = seq.next_element::<String>()? {
-                    names.push(n);
+                    if n == RigidTendons::RULE {
+                        rule = true;
+                    } else {
+                        muscles.push(n);
+                    }
                 }
-                Ok(RigidTendons::Muscles(names))
+                Ok(RigidTendons::Chosen { slack_below_optimal_fiber_length: rule, muscles })
             }
         }
         d.deserialize_any(V)
@@ -401,33 +404,39 @@ mod tests {
         assert!(apply_edits(&mut model, &far).unwrap_err().contains("model.move_joint.dy_m = 2"));
     }
 
-    /// `model.rigid_tendons` as a list makes exactly those tendons rigid, as the rule exactly
-    /// those with a slack length below the optimal fibre length; an unknown muscle is named with
-    /// the model's; the study file's spellings read as these.
+    /// `model.rigid_tendons` as a list makes exactly those tendons rigid, the rule exactly those
+    /// with a slack length below the optimal fibre length, both together their union; an
+    /// unknown muscle is named with the model's; the study file's spellings read as these.
     #[test]
     fn rigid_tendons_by_name_and_by_rule() {
         let params = BikeRiderParams { compliant_tendons: true, ..Default::default() };
         let (model, _) = bike_rider::build(&params, default_rider_load()).unwrap();
         assert!(model.muscles.iter().all(|m| m.compliant()));
-        let name = model.muscles[1].name.clone();
+        let short = |m: &cadence_model::model::Muscle| m.tendon_slack_length() < m.optimal_fiber_length();
+        let long = model.muscles.iter().position(|m| !short(m)).expect("a muscle with a long tendon");
+        let name = model.muscles[long].name.clone();
+        let chosen = |rule: bool, muscles: Vec<String>| RigidTendons::Chosen { slack_below_optimal_fiber_length: rule, muscles };
         let mut named = model.clone();
-        RigidTendons::Muscles(vec![name.clone()]).apply(&mut named).unwrap();
+        chosen(false, vec![name.clone()]).apply(&mut named).unwrap();
         for (k, m) in named.muscles.iter().enumerate() {
-            assert_eq!(m.compliant(), k != 1, "{}", m.name);
+            assert_eq!(m.compliant(), k != long, "{}", m.name);
         }
-        let mut ruled = model.clone();
-        RigidTendons::SlackBelowOptimalFiberLength.apply(&mut ruled).unwrap();
-        let short = model.muscles.iter().filter(|m| m.tendon_slack_length() < m.optimal_fiber_length()).count();
-        assert!(short > 0 && short < model.muscles.len(), "the rider has both kinds ({short})");
-        for m in &ruled.muscles {
-            assert_eq!(m.compliant(), m.tendon_slack_length() >= m.optimal_fiber_length(), "{}", m.name);
+        let n_short = model.muscles.iter().filter(|m| short(m)).count();
+        assert!(n_short > 0 && n_short < model.muscles.len(), "the rider has both kinds ({n_short})");
+        for with_name in [false, true] {
+            let mut ruled = model.clone();
+            chosen(true, if with_name { vec![name.clone()] } else { vec![] }).apply(&mut ruled).unwrap();
+            for (k, m) in ruled.muscles.iter().enumerate() {
+                assert_eq!(m.compliant(), !short(m) && !(with_name && k == long), "{}", m.name);
+            }
         }
-        let e = RigidTendons::Muscles(vec!["sol".into()]).apply(&mut model.clone()).unwrap_err();
+        let e = chosen(false, vec!["sol".into()]).apply(&mut model.clone()).unwrap_err();
         assert!(e.contains("no muscle 'sol'") && e.contains(&name), "{e}");
         let read = |v: &str| toml::from_str::<ModelEdits>(&format!("rigid_tendons = {v}"));
         assert_eq!(read("true").unwrap().rigid_tendons, RigidTendons::All(true));
-        assert_eq!(read("[\"a\", \"b\"]").unwrap().rigid_tendons, RigidTendons::Muscles(vec!["a".into(), "b".into()]));
-        assert_eq!(read("\"slack-below-optimal-fiber-length\"").unwrap().rigid_tendons, RigidTendons::SlackBelowOptimalFiberLength);
+        assert_eq!(read("[\"a\", \"b\"]").unwrap().rigid_tendons, chosen(false, vec!["a".into(), "b".into()]));
+        assert_eq!(read("\"slack-below-optimal-fiber-length\"").unwrap().rigid_tendons, chosen(true, vec![]));
+        assert_eq!(read("[\"slack-below-optimal-fiber-length\", \"a\"]").unwrap().rigid_tendons, chosen(true, vec!["a".into()]));
         let e = read("\"short\"").unwrap_err().to_string();
         assert!(e.contains("\"short\" is not a rule") && e.contains("slack-below-optimal-fiber-length"), "{e}");
     }

@@ -1,14 +1,16 @@
 //! 3-D cycling on Moco's 80-muscle walking model (issue 14, deliverable 4), with synthetic
 //! kinematics (`inverse::cycling3d`: pelvis on a saddle, feet on the pedals at 90 rpm, the
 //! built-in rider's foot-angle law) and Park 2022's measured mean pedal forces: Clancy et al.'s
-//! J1 (effort, weight 2) against J2 (J1 plus 1e-3 x integral of the squared knee reaction force,
-//! both knees). The kinematics and pedal loads are the same data in both, so power and motion
+//! J1 (effort, weight 2, and 1e-6 on the compliant tendons' force rates, with their tendons:
+//! rigid where the slack length is below the optimal fibre length, and the tensor fasciae
+//! latae) against J2 (J1 plus 1e-3 x integral of the squared knee reaction force, both knees). The kinematics and pedal loads are the same data in both, so power and motion
 //! are equal by construction; J2 must lower the peak tibiofemoral force.
 
 use cadence_nlp::Status;
 use cadence_studies::inverse::cycling3d::{self, CyclingSpec};
 use cadence_studies::inverse::joint_load::JointLoadGoal;
 use cadence_studies::inverse::{InverseTask, Residuals};
+use cadence_studies::source::RigidTendons;
 use cadence_studies::study::{self, run, Task};
 use std::path::PathBuf;
 
@@ -50,6 +52,7 @@ fn knee_penalty_lowers_the_tibiofemoral_force_in_3d_cycling() {
         residuals: Some(Residuals { rotational_optimal_force: 250.0, translational_optimal_force: 850.0, max_control: 1.0 }),
         reserves_optimal_force: Some(1.0),
         control_effort_weight: 2.0,
+        tendon_force_rate_weight: Some(1e-6),
         joint_reactions: vec!["walker_knee_r".into(), "walker_knee_l".into()],
         ..Default::default()
     };
@@ -66,9 +69,11 @@ fn knee_penalty_lowers_the_tibiofemoral_force_in_3d_cycling() {
     for task in [j1.clone(), penalised(1e-3), penalised(1e-5)] {
         let mut s = walking.clone();
         s.study.task = Task::Inverse(task);
+        s.study.model.edits.rigid_tendons = RigidTendons::Chosen { slack_below_optimal_fiber_length: true, muscles: vec!["tfl_r".into(), "tfl_l".into()] };
         s.study.mesh.nodes = 31;
         let r = run::run_inverse(&s, &mut run::Quiet).unwrap();
         assert!(matches!(r.solution.status, Status::Optimal), "{:?}", r.solution.status);
+        assert_eq!(r.problem.tendon_vars.iter().flatten().count(), 44, "46 long tendons less the two tensor fasciae latae");
         assert!(r.outputs.max_equilibrium_error < 1e-6);
         results.push(r);
     }

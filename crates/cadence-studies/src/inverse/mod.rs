@@ -520,6 +520,9 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
     for t in [0.0, t1 - t0] {
         prescribed.at(t)?;
     }
+    if any_compliant {
+        compliant_tendons_fit(&prescribed, t1 - t0)?;
+    }
     let guess = match task.guess {
         InverseGuess::Flat => flat_guess(&problem, t1 - t0, task),
         InverseGuess::StaticOptimization => {
@@ -532,6 +535,30 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
     };
     let LoadedModel { osim, .. } = loaded;
     Ok(InverseProblem { model, osim, task: task.clone(), prescribed, actuators: acts, problem, guess, initial_time: t0, warnings, muscle_vars, tendon_vars, actuator_controls })
+}
+
+/// A compliant tendon is never shorter than its slack length, so where the muscle-tendon unit
+/// is shorter than that (sampled every [`GUESS_STEP_S`]) the fibre would need a negative
+/// length and no tension satisfies the fibre-tendon equilibrium: refused, naming the muscle.
+fn compliant_tendons_fit(pre: &Prescribed, duration: f64) -> Result<(), String> {
+    let n = (duration / GUESS_STEP_S).ceil() as usize + 1;
+    for i in 0..n {
+        let t = duration * i as f64 / (n - 1) as f64;
+        let p = pre.at(t)?;
+        for (m, mp) in pre.model.muscles.iter().zip(&p.muscles) {
+            if m.compliant() && mp.length <= m.tendon_slack_length() {
+                return Err(format!(
+                    "muscle '{}' is {:.4} m long at t = {:.4} s, shorter than its tendon slack length {:.4} m: a compliant tendon cannot be that short, so the fibre-tendon equilibrium has no solution; make its tendon rigid (model.rigid_tendons = [\"{}\", ...])",
+                    m.name,
+                    mp.length,
+                    t + pre.time_offset,
+                    m.tendon_slack_length(),
+                    m.name
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Spacing of the static-optimisation guess (s).
