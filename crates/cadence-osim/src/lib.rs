@@ -8,6 +8,7 @@
 pub mod error;
 pub mod eval;
 pub mod external_loads;
+pub mod filter;
 pub mod function_paths;
 pub mod osim;
 pub mod storage;

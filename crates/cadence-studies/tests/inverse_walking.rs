@@ -185,6 +185,42 @@ fn compliant_tendons_in_the_inverse_task() {
     assert_eq!(rate_terms, 46);
 }
 
+/// `task.kinematics_lowpass_hz` (Moco's `TabOpLowPassFilter` on the kinematics): the prescribed
+/// coordinates pass through the filtered table's samples (the spline interpolates them), not the
+/// raw ones, and a cutoff above the table's Nyquist frequency is refused with the file named.
+#[test]
+fn kinematics_lowpass_filter_reaches_the_prescribed_motion() {
+    let Some(d) = data() else { return };
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/inverse3d/walking.toml");
+    let base = study::load(&file, Some(&d)).unwrap();
+    let study::Task::Inverse(task) = &base.study.task else { unreachable!("an inverse study") };
+    let raw = cadence_osim::read_storage(&task.kinematics).unwrap();
+    let mut filtered = raw.clone();
+    cadence_osim::filter::lowpass_table(&mut filtered, 6.0, "coordinates.sto").unwrap();
+    let build = |hz: Option<f64>| {
+        let mut t = task.clone();
+        t.kinematics_lowpass_hz = hz;
+        cadence_studies::inverse::build(cadence_studies::source::load(&base.study.model).unwrap(), &t)
+    };
+    let p = build(Some(6.0)).unwrap();
+    let model = &p.model;
+    let knee = model.multibody.coordinates.iter().position(|c| c.name == "knee_angle_r").unwrap();
+    let col = raw.column_index("/jointset/walker_knee_r/knee_angle_r/value").unwrap();
+    assert!(!raw.in_degrees);
+    let (mut off_raw, mut off_filtered): (f64, f64) = (0.0, 0.0);
+    for (i, &t) in raw.time.iter().enumerate().filter(|(_, t)| **t >= 0.5 && **t <= 1.6) {
+        let q = p.prescribed.motion.at(model, t).0[knee];
+        off_filtered = off_filtered.max((q - filtered.columns[col][i]).abs());
+        off_raw = off_raw.max((q - raw.columns[col][i]).abs());
+    }
+    println!("knee angle against the filtered samples {off_filtered:.2e}, against the raw ones {off_raw:.2e} rad");
+    assert!(off_filtered < 1e-12, "{off_filtered}");
+    assert!(off_raw > 1e-5, "{off_raw}");
+    // Sampled at 1 kHz: 600 Hz is above its Nyquist frequency.
+    let e = build(Some(600.0)).err().unwrap();
+    assert!(e.contains("task.kinematics_lowpass_hz") && e.contains("coordinates.sto") && e.contains("half the sampling rate"), "{e}");
+}
+
 /// Moco's EMG-tracking variant (`examples/inverse3d/walking-emg.toml`): the tracked excitations
 /// follow their scaled EMG more closely than without the goal, and the solve converges.
 #[test]

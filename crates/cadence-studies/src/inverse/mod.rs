@@ -39,6 +39,11 @@ pub struct InverseTask {
     /// columns; degrees converted when `inDegrees=yes`). Other columns are ignored (Moco's
     /// `kinematics_allow_extra_columns`).
     pub kinematics: PathBuf,
+    /// Low-pass the kinematics at this cutoff (Hz) before splining them, as Moco's
+    /// `TabOpLowPassFilter` on the kinematics' `TableProcessor` does (third-order Butterworth,
+    /// forward and backward, on the table padded with its reflection; [`cadence_osim::filter`]).
+    /// Unset: the table as it is.
+    pub kinematics_lowpass_hz: Option<f64>,
     /// An OpenSim ExternalLoads `.xml` (its data file beside it), applied to the bodies it names.
     pub external_loads: Option<PathBuf>,
     /// Solve over `[initial_time, final_time]` (s) of the kinematics; unset: the whole table.
@@ -131,6 +136,7 @@ impl Default for InverseTask {
     fn default() -> Self {
         InverseTask {
             kinematics: PathBuf::new(),
+            kinematics_lowpass_hz: None,
             external_loads: None,
             initial_time: None,
             final_time: None,
@@ -348,7 +354,10 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
     if task.tendon_force_rate_weight.is_some() && !any_compliant {
         return Err("task.tendon_force_rate_weight weighs the compliant tendons' force rates, and every tendon of this model is rigid (model.rigid_tendons)".into());
     }
-    let table = cadence_osim::read_storage(&task.kinematics).map_err(|e| e.to_string())?;
+    let mut table = cadence_osim::read_storage(&task.kinematics).map_err(|e| e.to_string())?;
+    if let Some(hz) = task.kinematics_lowpass_hz {
+        cadence_osim::filter::lowpass_table(&mut table, hz, &format!("task.kinematics_lowpass_hz: {}", task.kinematics.display()))?;
+    }
     let columns = kinematics_columns(loaded.osim.as_ref(), &table, model);
     let motion = PrescribedMotion::new(model, &table.time, columns).map_err(|e| format!("{}: {e}", task.kinematics.display()))?;
     let [t_first, t_last] = motion.time_range;
