@@ -219,7 +219,7 @@ fn run_inverse(loaded: &LoadedStudy, dir: &Path) -> ExitCode {
         }
     };
     let title = format!("Cadence: {}", loaded.path.display());
-    let s = match summary::write_inverse_run(dir, loaded, &r, &["report.html"], |s| vec![crate::inverse_report::html(&title, s, &r)]) {
+    let s = match summary::write_inverse_run(dir, loaded, &r, None, &["report.html"], |s| vec![crate::inverse_report::html(&title, s, &r)]) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
@@ -374,7 +374,16 @@ pub fn sweep(a: &SweepArgs) -> ExitCode {
     };
     let jobs = if a.jobs == 1 { "1 job".to_string() } else { format!("{} jobs", a.jobs) };
     println!("cadence {} sweep {}: {of}, {jobs}, {} cores, {warm}", env!("CARGO_PKG_VERSION"), a.study.display(), cores());
-    let write = |dir: &Path, l: &LoadedStudy, r: &RunResult, c: &CaseInfo| write_case(dir, l, r, Some(c));
+    let write = |dir: &Path, l: &LoadedStudy, r: sweep::CaseRun, c: &CaseInfo| -> Result<sweep::Written, String> {
+        match r {
+            sweep::CaseRun::Cycling(r) => write_case(dir, l, r, Some(c)).map(|s| sweep::Written { status: s.status, success: s.success, iterations: s.iterations, objective: s.objective }),
+            sweep::CaseRun::Inverse(r) => {
+                let title = format!("Cadence: {}", c.name);
+                summary::write_inverse_run(dir, l, r, Some(c), &["report.html"], |s| vec![crate::inverse_report::html(&title, s, r)])
+                    .map(|s| sweep::Written { status: s.run.status, success: s.run.success, iterations: s.run.iterations, objective: s.run.objective })
+            }
+        }
+    };
     let opts = sweep::Options { root: &root, jobs: a.jobs, only: a.only, resume: a.resume };
     let mut on_event = |e: sweep::exec::Event| {
         match e {
@@ -431,7 +440,9 @@ fn write_results(base: &LoadedStudy, root: &Path, merged: &sweep::Merged, name_m
             Err(e) => body.push_str(&format!("<p>{}: not plotted: {}</p>", report::esc(&c.name), report::esc(&e))),
         }
     }
-    if let Some(first) = ok.first() {
+    // Cycling sweeps plot every case's curves together; an inverse case's are in its own report.
+    let cycling = matches!(base.study.task, study::Task::Cycling(_));
+    if let Some(first) = ok.first().filter(|_| cycling) {
         // The plots' axes and names are the first converged case's problem (built, not solved).
         match run::build_problem(&first.study).and_then(|p| Ok((run::read_overlay(&first.study, &p)?, p))) {
             Ok((overlay, problem)) => {

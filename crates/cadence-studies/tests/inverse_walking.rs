@@ -181,7 +181,7 @@ fn compliant_tendons_in_the_inverse_task() {
     // The fibre-tendon equilibrium at the solver's constraint tolerance (1e-3).
     println!("largest tendon equilibrium residual at the mesh points {worst_residual:.2e}");
     assert!(worst_residual < 1e-3, "{worst_residual}");
-    let rate_terms = sol.terms.iter().filter(|(n, _)| n.starts_with("tendon force rate")).count();
+    let rate_terms = sol.terms.iter().filter(|(n, _)| n.starts_with("tendon_force_rate ")).count();
     assert_eq!(rate_terms, 46);
 }
 

@@ -485,7 +485,7 @@ pub fn build(loaded: LoadedModel, task: &InverseTask) -> Result<InverseProblem, 
     let rates: Vec<usize> = tendon_vars.iter().flatten().map(|v| v.1).collect();
     let rate_weight = task.tendon_force_rate_weight.unwrap_or(DEFAULT_TENDON_FORCE_RATE_WEIGHT);
     for (i, c) in problem.controls.clone().iter().enumerate() {
-        let (what, weight) = if rates.contains(&i) { ("tendon force rate", rate_weight) } else { ("effort", task.control_effort_weight) };
+        let (what, weight) = if rates.contains(&i) { ("tendon_force_rate", rate_weight) } else { ("effort", task.control_effort_weight) };
         problem.costs.push(Cost { term: Term::new(format!("{what} {}", c.name), square.clone(), vec![VarRef::Control(i)]), weight, kind: CostKind::Integral });
     }
     for (k, g) in task.joint_load.iter().enumerate() {

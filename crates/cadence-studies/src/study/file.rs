@@ -447,9 +447,6 @@ fn validate(study: &Study) -> Result<(), (String, String)> {
             if !matches!(study.model.source, ModelSource::Osim(_)) {
                 return Err(("task.kind".into(), "task.kind = \"inverse\" needs an OpenSim model (model.kind = \"osim\") with its kinematics".into()));
             }
-            if !study.sweep.cases.is_empty() {
-                return Err(("sweep".into(), "sweeps of inverse tasks are not supported yet: run each case as its own study".into()));
-            }
             if study.mesh.warm_start_nodes.is_some() {
                 return Err(("mesh.warm_start_nodes".into(), "mesh.warm_start_nodes does nothing for an inverse task (it starts near its solution from any guess): leave it out".into()));
             }
@@ -847,8 +844,9 @@ mod tests {
         // The built-in rider has no kinematics to prescribe.
         let e = parse_in("[task]\nkind = \"inverse\"\nkinematics = \"q.sto\"\n").unwrap_err();
         assert!(e.to_string().contains("needs an OpenSim model"), "{e}");
-        let e = parse_in(&format!("{base}[[sweep.cases]]\nname = \"a\"\n")).unwrap_err();
-        assert!(e.to_string().contains("sweeps of inverse tasks"), "{e}");
+        // Inverse studies sweep like the others.
+        let s = parse_in(&format!("{base}[[sweep.cases]]\nname = \"a\"\n")).unwrap();
+        assert_eq!(s.study.sweep.cases.len(), 1);
         let e = parse_in(&format!("{base}reserves_optimal_force = -1\n")).unwrap_err();
         assert!(e.to_string().contains("task.reserves_optimal_force = -1"), "{e}");
         let e = parse_in(&base.replace("q.sto", "missing.sto")).unwrap_err();

@@ -187,8 +187,7 @@ fn transcribe_guess(study: &LoadedStudy, problem: &cadence_ocp::Problem, guess: 
 /// `start` made a guess for `problem`: the same state and control names, its time stretched to
 /// the problem's (fixed) duration, so that a case at another cadence starts from the same crank
 /// angles.
-fn fit_start(study: &LoadedStudy, problem: &CyclingProblem, start: &Trajectory) -> Result<Trajectory, String> {
-    let p = &problem.problem;
+fn fit_start(study: &LoadedStudy, p: &cadence_ocp::Problem, start: &Trajectory) -> Result<Trajectory, String> {
     if !start.state_names.iter().eq(p.states.iter().map(|v| &v.name)) || !start.control_names.iter().eq(p.controls.iter().map(|v| &v.name)) {
         return Err(format!("{}: the warm start's states and controls are not this problem's", study.path.display()));
     }
@@ -233,6 +232,21 @@ pub fn run(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<RunResult
     run_from(study, observer, None)
 }
 
+/// The problem transcribed from `start` (fitted to it, see [`fit_start`]) or from `guess`, and
+/// the first stage's solver options: a warm start's first stage starts near the solution, so
+/// from a small barrier parameter.
+fn transcribe_start(study: &LoadedStudy, problem: &cadence_ocp::Problem, guess: &Trajectory, start: Option<&StartPoint>) -> Result<(Transcription, SolverOptions), String> {
+    let tr = match start {
+        Some(start) => transcribe_guess(study, problem, &fit_start(study, problem, &start.trajectory)?)?,
+        None => transcribe_guess(study, problem, guess)?,
+    };
+    let mut first = study.study.solver.clone();
+    if let Some(mu) = start.and_then(|st| st.mu_init) {
+        first.mu_init = Some(mu);
+    }
+    Ok((tr, first))
+}
+
 /// [`run`] from `start` instead of the study's guess when given (a sweep's warm start: the
 /// solution of a neighbouring case, with the same states and controls; see `fit_start`). A
 /// warm-started run skips `mesh.warm_start_nodes`: the coarse mesh is there to find a
@@ -242,15 +256,7 @@ pub fn run_from(study: &LoadedStudy, observer: &mut dyn Observer, start: Option<
     let s = &study.study;
     let t0 = Instant::now();
     let problem = build_problem(study)?;
-    let tr = match start {
-        Some(start) => transcribe_guess(study, &problem.problem, &fit_start(study, &problem, &start.trajectory)?)?,
-        None => transcribe_guess(study, &problem.problem, &problem.guess)?,
-    };
-    // A warm start's first stage starts near the solution: a small barrier parameter.
-    let mut first = s.solver.clone();
-    if let Some(mu) = start.and_then(|st| st.mu_init) {
-        first.mu_init = Some(mu);
-    }
+    let (tr, first) = transcribe_start(study, &problem.problem, &problem.guess, start)?;
     // The report's overlay is read now, so that a broken file is found before the solve.
     let overlay = read_overlay(study, &problem)?;
     let build_time_s = t0.elapsed().as_secs_f64();
@@ -405,15 +411,21 @@ pub fn describe_inverse(p: &InverseProblem) -> String {
 
 /// Build and solve an inverse study (`task.kind = "inverse"`).
 pub fn run_inverse(study: &LoadedStudy, observer: &mut dyn Observer) -> Result<InverseRunResult, String> {
+    run_inverse_from(study, observer, None)
+}
+
+/// [`run_inverse`] from `start` instead of the static-optimisation guess when given (a sweep's
+/// warm start; `Err` when it does not fit: other states or controls).
+pub fn run_inverse_from(study: &LoadedStudy, observer: &mut dyn Observer, start: Option<&StartPoint>) -> Result<InverseRunResult, String> {
     let s = &study.study;
     let Task::Inverse(task) = &s.task else { return Err(format!("{}: not an inverse study", study.path.display())) };
     let t0 = Instant::now();
     let loaded = source::load(&s.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
     let problem = crate::inverse::build(loaded, task).map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))?;
-    let tr = transcribe_guess(study, &problem.problem, &problem.guess)?;
+    let (tr, first) = transcribe_start(study, &problem.problem, &problem.guess, start)?;
     let build_time_s = t0.elapsed().as_secs_f64();
-    announce(study, &problem.model, describe_inverse(&problem), &tr, None, build_time_s, &s.solver, problem.warnings.clone(), observer);
-    let solved = solve_schedule(study, &problem.problem, &problem.guess, tr, &s.solver, None, observer)?;
+    announce(study, &problem.model, describe_inverse(&problem), &tr, None, build_time_s, &first, problem.warnings.clone(), observer);
+    let solved = solve_schedule(study, &problem.problem, &problem.guess, tr, &first, None, observer)?;
     let outputs = problem.outputs(&solved.solution.trajectory, |p| solved.transcription.is_mesh_point(p));
     Ok(InverseRunResult { problem, solution: solved.solution, outputs, log: solved.log, stages: solved.stages, build_time_s })
 }

@@ -20,7 +20,7 @@ pub fn group_terms(terms: &[(String, f64)]) -> Vec<(String, f64, usize)> {
     let mut groups: Vec<(String, f64, usize)> = vec![];
     for (name, v) in terms {
         let group = match name.split_once(' ') {
-            Some((g @ ("effort" | "tracking" | "metabolic" | "accelerations" | "passive_torque"), _)) => g.to_string(),
+            Some((g @ ("effort" | "tracking" | "metabolic" | "accelerations" | "passive_torque" | "tendon_force_rate"), _)) => g.to_string(),
             _ => name.clone(),
         };
         match groups.iter_mut().find(|g| g.0 == group) {
@@ -426,6 +426,16 @@ fn run_files(dir: &Path, extra_names: &[&str]) -> Result<Vec<(String, PathBuf)>,
 pub struct RunFields {
     pub cadence_version: &'static str,
     pub study: String,
+    /// The sweep case, its warm start and the study's own hash, as in the cycling [`Summary`]
+    /// (left out for `cadence run`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub case: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub study_hash: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warm_start_from: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warm_start: Option<String>,
     pub inputs_hash: String,
     pub status: String,
     pub status_message: String,
@@ -455,14 +465,19 @@ pub struct RunFields {
 }
 
 /// [`RunFields`] of a solve: its solution, stages, build time, the problem's warnings, the files.
-fn run_fields(study: &LoadedStudy, sol: &cadence_ocp::OcpSolution, stages: &[StageSummary], build_time_s: f64, warnings: &[String], files: &[(String, PathBuf)]) -> RunFields {
+#[allow(clippy::too_many_arguments)]
+fn run_fields(study: &LoadedStudy, case: Option<&CaseInfo>, sol: &cadence_ocp::OcpSolution, stages: &[StageSummary], build_time_s: f64, warnings: &[String], files: &[(String, PathBuf)]) -> RunFields {
     let s = &study.study;
     let last = s.polish.as_ref().unwrap_or(&s.solver);
     let full: Vec<&StageSummary> = stages.iter().filter(|st| st.mesh == "full mesh").collect();
     RunFields {
         cadence_version: env!("CARGO_PKG_VERSION"),
         study: study_path(study),
-        inputs_hash: inputs_hash(study),
+        case: case.map(|c| c.name.clone()),
+        study_hash: case.map(|_| inputs_hash(study)),
+        warm_start_from: case.and_then(|c| c.warm_start_from.clone()),
+        warm_start: case.map(|c| c.warm_start.clone()),
+        inputs_hash: case.map(|c| c.inputs_hash.clone()).unwrap_or_else(|| inputs_hash(study)),
         status: status_name(&sol.status),
         status_message: sol.status.describe(),
         success: sol.status.is_success(),
@@ -509,18 +524,19 @@ pub struct InverseSummary {
 
 /// Write an inverse run's files into `dir` (as [`write_run`]): states.sto (activations),
 /// controls.sto (excitations, actuator controls), outputs.csv (tendon forces, actuator loads),
-/// iterations.csv, the `extra` files, summary.json. Times are the data's.
+/// iterations.csv, the `extra` files, summary.json. Times are the data's. `case`: a sweep case.
 pub fn write_inverse_run(
     dir: &Path,
     study: &LoadedStudy,
     r: &InverseRunResult,
+    case: Option<&CaseInfo>,
     extra_names: &[&str],
     extra: impl FnOnce(&InverseSummary) -> Vec<String>,
 ) -> Result<InverseSummary, String> {
     let files = run_files(dir, extra_names)?;
     let sol = &r.solution;
     let summary = InverseSummary {
-        run: run_fields(study, sol, &r.stages, r.build_time_s, &r.problem.warnings, &files),
+        run: run_fields(study, case, sol, &r.stages, r.build_time_s, &r.problem.warnings, &files),
         initial_time: r.problem.initial_time,
         final_time: r.problem.final_time(),
         actuators: r.outputs.actuators.clone(),
@@ -563,7 +579,7 @@ pub fn write_gait_run(
     let sol = &r.solution;
     let t0 = r.problem.task.initial_time;
     let summary = GaitSummary {
-        run: run_fields(study, sol, &r.stages, r.build_time_s, &r.problem.warnings, &files),
+        run: run_fields(study, None, sol, &r.stages, r.build_time_s, &r.problem.warnings, &files),
         initial_time: t0,
         final_time: t0 + r.outputs.numbers.duration_s,
         gait: r.outputs.numbers.clone(),

@@ -13,9 +13,9 @@
 use super::plan::{Plan, PlannedCase, Start};
 use super::results::read_solution;
 use crate::study::file::LoadedStudy;
-use crate::study::run::{self, Quiet, RunResult, StartPoint};
+use crate::study::run::{self, InverseRunResult, Quiet, RunResult, StartPoint};
 use cadence_ocp::Trajectory;
-use crate::study::summary::{self, inputs_hash_with, CaseInfo, Summary};
+use crate::study::summary::{self, inputs_hash_with, CaseInfo};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::{mpsc, Arc, Mutex};
@@ -80,9 +80,25 @@ impl Outcome {
     }
 }
 
-/// Writes a solved case's files into its folder and returns its summary (the CLI adds its
-/// report.html; [`summary::write_run`] does the rest). Called from the worker threads.
-pub type WriteCase<'w> = dyn Fn(&Path, &LoadedStudy, &RunResult, &CaseInfo) -> Result<Summary, String> + Sync + 'w;
+/// A solved case, of whichever task its study has.
+pub enum CaseRun<'a> {
+    Cycling(&'a RunResult),
+    Inverse(&'a InverseRunResult),
+}
+
+/// What a case's summary.json says about its solve.
+#[derive(Clone, Debug)]
+pub struct Written {
+    pub status: String,
+    pub success: bool,
+    pub iterations: usize,
+    pub objective: f64,
+}
+
+/// Writes a solved case's files into its folder and returns what its summary says (the CLI
+/// adds its report.html; [`summary::write_run`] and [`summary::write_inverse_run`] do the rest).
+/// Called from the worker threads.
+pub type WriteCase<'w> = dyn Fn(&Path, &LoadedStudy, CaseRun, &CaseInfo) -> Result<Written, String> + Sync + 'w;
 
 /// The summary.json of `case` in `root` if it finished there with the plan's inputs.
 pub fn finished(root: &Path, case: &PlannedCase) -> Option<serde_json::Value> {
@@ -160,7 +176,12 @@ fn job(plan: &Plan, case: usize, parent: Option<ParentGave>) -> Job {
 fn from_folder(root: &Path, case: &PlannedCase) -> ParentGave {
     match finished(root, case) {
         Some(v) if v["success"] == true => match read_solution(&root.join(&case.name)) {
-            Ok(t) => ParentGave::Solution(Arc::new(t)),
+            Ok(mut t) => {
+                // An inverse case's files are in the data's time; its problem starts at 0.
+                let t0 = v["initial_time"].as_f64().unwrap_or(0.0);
+                t.time.iter_mut().for_each(|x| *x -= t0);
+                ParentGave::Solution(Arc::new(t))
+            }
             Err(e) => ParentGave::Unavailable(format!("finished, but its solution cannot be read ({e})")),
         },
         Some(v) => ParentGave::Failed(v["status"].as_str().unwrap_or("unknown status").to_string()),
@@ -175,24 +196,30 @@ fn work(plan: &Plan, root: &Path, write: &WriteCase, job: Job) -> Done {
     let dir = root.join(&c.name);
     let mut info = job.info;
     let start = job.start.map(|t| StartPoint { trajectory: (*t).clone(), mu_init: Some(plan.warm_start_mu_init) });
-    let run = match &start {
-        Some(t) => run::run_from(&c.study, &mut Quiet, Some(t)).or_else(|warm| {
-            // The plan's rule makes this rare (a key that changes the model's structure with a
-            // numeric value): the case still runs, from the guess.
-            let r = run::run(&c.study, &mut Quiet)?;
-            info.warm_start = format!("the study's guess: {}'s solution does not fit this case ({warm})", info.warm_start_from.take().unwrap_or_default());
-            Ok(r)
-        }),
-        None => run::run(&c.study, &mut Quiet),
+    // From `start`, or from the guess when it does not fit: the plan's rule makes this rare (a
+    // key that changes the problem's variables with a numeric value).
+    fn solve<R>(from: impl Fn(Option<&StartPoint>) -> Result<R, String>, start: Option<&StartPoint>, info: &mut CaseInfo) -> Result<R, String> {
+        match start {
+            Some(t) => from(Some(t)).or_else(|warm| {
+                let r = from(None)?;
+                info.warm_start = format!("the study's guess: {}'s solution does not fit this case ({warm})", info.warm_start_from.take().unwrap_or_default());
+                Ok(r)
+            }),
+            None => from(None),
+        }
+    }
+    let run = match &c.study.study.task {
+        crate::study::Task::Inverse(_) => solve(|s| run::run_inverse_from(&c.study, &mut Quiet, s), start.as_ref(), &mut info).map(Solved::Inverse),
+        _ => solve(|s| run::run_from(&c.study, &mut Quiet, s), start.as_ref(), &mut info).map(Solved::Cycling),
     };
     let mut f = failed(c, info.warm_start_from.clone(), None);
     let mut solution = None;
     match run {
-        Ok(r) => match write(&dir, &c.study, &r, &info) {
+        Ok(r) => match write(&dir, &c.study, r.as_case_run(), &info) {
             Ok(s) => {
                 (f.status, f.success, f.iterations, f.objective) = (s.status.clone(), s.success, s.iterations, s.objective);
                 if s.success {
-                    let mut t = r.solution.trajectory;
+                    let mut t = r.into_trajectory();
                     // As read back from the files (cycling problems have no parameters).
                     t.parameters.clear();
                     t.parameter_names.clear();
@@ -212,6 +239,27 @@ fn work(plan: &Plan, root: &Path, write: &WriteCase, job: Job) -> Done {
     }
     f.wall_s = t0.elapsed().as_secs_f64();
     Done { case: job.case, finished: f, solution }
+}
+
+/// A case's result, owned.
+enum Solved {
+    Cycling(RunResult),
+    Inverse(InverseRunResult),
+}
+
+impl Solved {
+    fn as_case_run(&self) -> CaseRun<'_> {
+        match self {
+            Solved::Cycling(r) => CaseRun::Cycling(r),
+            Solved::Inverse(r) => CaseRun::Inverse(r),
+        }
+    }
+    fn into_trajectory(self) -> Trajectory {
+        match self {
+            Solved::Cycling(r) => r.solution.trajectory,
+            Solved::Inverse(r) => r.solution.trajectory,
+        }
+    }
 }
 
 /// A case that did not finish (set-up error, or `error`), before its fields are filled.

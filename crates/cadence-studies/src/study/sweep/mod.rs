@@ -16,7 +16,7 @@ pub mod results;
 use super::file::{parse, LoadedStudy};
 use super::{SweepCase, SweepSpec};
 
-pub use exec::{execute, Finished, Options, Outcome};
+pub use exec::{execute, CaseRun, Finished, Options, Outcome, Written};
 pub use plan::{plan, Plan, PlannedCase, Shard, Start};
 pub use results::{merge, read_outputs, read_solution, Merged};
 

@@ -109,6 +109,22 @@ fn results_table(base: &LoadedStudy, rows_in: &[MergedCase]) -> (Vec<String>, Ve
     if quantities {
         header.extend(Quantities::NAMES.iter().map(|n| format!("sum_{n}")));
     }
+    // Inverse cases: the equilibrium's largest error, the largest reserve (`reserve_*`, the
+    // residuals left out), each joint's peak
+    // reaction force (joints in order of first appearance).
+    let inverse = rows_in.iter().any(|c| c.summary["max_equilibrium_error"].is_number());
+    let mut joints: Vec<String> = vec![];
+    for c in rows_in {
+        for j in c.summary["joint_reactions"].as_array().into_iter().flatten() {
+            if let Some(name) = j["joint"].as_str().filter(|n| !joints.iter().any(|k| k == n)) {
+                joints.push(name.to_string());
+            }
+        }
+    }
+    if inverse {
+        header.extend(["max_equilibrium_error", "largest_reserve_peak"].map(String::from));
+        header.extend(joints.iter().map(|j| format!("{j}_peak_force_n")));
+    }
     let num = |v: &serde_json::Value, digits: usize| v.as_f64().map(|x| format!("{x:.digits$}")).unwrap_or_default();
     // A CSV cell: no commas or line breaks.
     let cell = |s: &str| s.replace([',', '\n'], ";");
@@ -143,6 +159,16 @@ fn results_table(base: &LoadedStudy, rows_in: &[MergedCase]) -> (Vec<String>, Ve
             }
             if quantities {
                 row.extend(Quantities::NAMES.iter().map(|n| num(&s["muscle_quantities"]["sum"][*n], 6)));
+            }
+            if inverse {
+                row.push(s["max_equilibrium_error"].as_f64().map(|x| format!("{x:.2e}")).unwrap_or_default());
+                let reserves = s["actuators"].as_array().into_iter().flatten().filter(|a| a["name"].as_str().is_some_and(|n| n.starts_with("reserve_")));
+                let peak = reserves.filter_map(|a| a["peak"].as_f64()).fold(None, |m: Option<f64>, p| Some(m.map_or(p, |m| m.max(p))));
+                row.push(peak.map(|p| format!("{p:.4}")).unwrap_or_default());
+                for j in &joints {
+                    let r = s["joint_reactions"].as_array().into_iter().flatten().find(|r| r["joint"].as_str() == Some(j.as_str()));
+                    row.push(r.map(|r| num(&r["peak_force_n"], 2)).unwrap_or_default());
+                }
             }
         }
         rows.push(row);
