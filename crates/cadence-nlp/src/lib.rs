@@ -122,6 +122,9 @@ pub fn solve(nlp: &dyn Nlp, options: &SolverOptions, on_iteration: &mut dyn FnMu
     if options.pounce_linear_solver != PounceLinearSolver::default() && options.backend != Backend::Pounce {
         warnings.push("pounce_linear_solver applies to pounce only; this backend does not read it".into());
     }
+    if options.pounce_neg_curv_escapes != SolverOptions::default().pounce_neg_curv_escapes && options.backend != Backend::Pounce {
+        warnings.push("pounce_neg_curv_escapes applies to pounce only; this backend does not read it".into());
+    }
     // ripopt enforces the wall-time limit itself (also inside restoration); IPOPT 3.11 only
     // knows CPU time, so for IPOPT the limit is checked in the iteration callback.
     let deadline = match options.backend {

@@ -108,6 +108,11 @@ pub struct SolverOptions {
     pub feral_refine: bool,
     /// pounce only: the sparse LDLᵀ of its KKT systems.
     pub pounce_linear_solver: PounceLinearSolver,
+    /// pounce only: its `neg_curv_escapes`, how many times a converged point whose reduced
+    /// Hessian is indefinite may be left along a direction of negative curvature (pounce's
+    /// default 1; 0 reports the first-order point as IPOPT does). The test costs a factorisation
+    /// at every converged point, and an escape attempt up to 30 more iterations.
+    pub pounce_neg_curv_escapes: u32,
 }
 
 impl Default for SolverOptions {
@@ -133,6 +138,7 @@ impl Default for SolverOptions {
             ipopt_linear_solver: "mumps".to_string(),
             feral_refine: false,
             pounce_linear_solver: PounceLinearSolver::Feral,
+            pounce_neg_curv_escapes: 1,
         }
     }
 }

@@ -235,6 +235,7 @@ pub(crate) fn run(ev: &Evaluator, options: &SolverOptions, monitor: &mut Monitor
     }
     let mut list = ipopt_options(options, warm, NAME, warnings);
     list.push(("feral_refine", Value::Str(if options.feral_refine { "yes" } else { "no" })));
+    list.push(("neg_curv_escapes", Value::Int(options.pounce_neg_curv_escapes.min(i32::MAX as u32) as i32)));
     for (name, value) in list {
         if let Err(why) = set_option(&mut app, name, &value) {
             return failed(Status::InvalidOption(why));

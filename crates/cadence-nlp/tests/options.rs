@@ -72,6 +72,23 @@ fn acceptable_tol_ripopt_cannot_apply_is_a_warning() {
     assert!(sol.warnings.iter().any(|w| w.contains("acceptable_tol")), "{:?}", sol.warnings);
 }
 
+/// `pounce_neg_curv_escapes` reaches pounce (HS071 solves the same with the check off, from the
+/// same start) and is a warning for another backend.
+#[test]
+fn pounce_neg_curv_escapes_reaches_pounce_only() {
+    let on = SolverOptions { backend: Backend::Pounce, ..SolverOptions::default() };
+    let off = SolverOptions { pounce_neg_curv_escapes: 0, ..on.clone() };
+    let (a, b) = (solve(&Hs071::default(), &on, &mut |_| true), solve(&Hs071::default(), &off, &mut |_| true));
+    assert!(a.status.is_success() && b.status.is_success(), "{:?} {:?}", a.status, b.status);
+    assert!((a.objective - b.objective).abs() < 1e-8 * a.objective.abs(), "{} {}", a.objective, b.objective);
+    assert!(!b.warnings.iter().any(|w| w.contains("neg_curv")), "{:?}", b.warnings);
+    let ripopt = SolverOptions { pounce_neg_curv_escapes: 0, ..SolverOptions::default() };
+    let r = solve(&Hs071::default(), &ripopt, &mut |_| true);
+    assert!(r.warnings.iter().any(|w| w.contains("pounce_neg_curv_escapes applies to pounce only")), "{:?}", r.warnings);
+    let read: SolverOptions = toml::from_str("pounce_neg_curv_escapes = 0").unwrap();
+    assert_eq!(read.pounce_neg_curv_escapes, 0);
+}
+
 #[cfg(not(feature = "ipopt"))]
 #[test]
 fn ipopt_without_the_feature_says_how_to_get_it() {
