@@ -8,8 +8,10 @@
 //! - [`outputs`]: muscle forces and actuator loads of a solution, and its summary.
 //!
 //! With the kinematics prescribed every collocation point is independent of the others except
-//! through activation dynamics, and the equilibrium is linear in the unknowns (rigid tendons:
-//! tendon force is linear in activation), so the NLP is a smooth, nearly quadratic problem.
+//! through activation dynamics (and a compliant tendon's force state), and the equilibrium is
+//! linear in the unknowns (a rigid DeGroote tendon's force is affine in activation, a compliant
+//! tendon's is `F_max` times its state, whose fibre-tendon equilibrium is a constraint of its
+//! own), so the NLP is a smooth, nearly quadratic problem.
 
 pub mod balance;
 pub mod control_tracking;
