@@ -173,7 +173,7 @@ pub fn build_problem(study: &LoadedStudy) -> Result<CyclingProblem, String> {
     let loaded = source::load(&s.model).map_err(|e| format!("{}: {e}", study.path.display()))?;
     match &s.task {
         Task::Cycling(task) => cycling::build(loaded, task),
-        Task::Inverse(_) => Err("an inverse task has no cycling problem (cadence run solves it; sweeps of it are not supported yet)".into()),
+        Task::Inverse(_) => Err("an inverse task has no cycling problem (run::run_inverse solves it, for cadence run and cadence sweep)".into()),
         Task::Gait(_) => Err("a gait task has no cycling problem (cadence run solves it; sweeps of it are not supported yet)".into()),
     }
     .map_err(|e| format!("{}: the problem cannot be set up: {e}", study.path.display()))
