@@ -432,16 +432,16 @@ fn write_results(base: &LoadedStudy, root: &Path, merged: &sweep::Merged, name_m
     }
     body.push_str(&per_muscle);
     let ok: Vec<&sweep::results::MergedCase> = merged.present.iter().filter(|c| c.summary["success"] == true).collect();
+    // Cycling sweeps plot every case's curves together; an inverse case's are in its own report.
+    let cycling = matches!(base.study.task, study::Task::Cycling(_));
     let mut read = vec![];
-    for c in &ok {
+    for c in ok.iter().filter(|_| cycling) {
         let dir = root.join(&c.name);
         match sweep::read_outputs(&dir).and_then(|o| Ok((o, sweep::read_solution(&dir)?))) {
             Ok(((labels, rows), t)) => read.push((c.name.clone(), labels, rows, t)),
             Err(e) => body.push_str(&format!("<p>{}: not plotted: {}</p>", report::esc(&c.name), report::esc(&e))),
         }
     }
-    // Cycling sweeps plot every case's curves together; an inverse case's are in its own report.
-    let cycling = matches!(base.study.task, study::Task::Cycling(_));
     if let Some(first) = ok.first().filter(|_| cycling) {
         // The plots' axes and names are the first converged case's problem (built, not solved).
         match run::build_problem(&first.study).and_then(|p| Ok((run::read_overlay(&first.study, &p)?, p))) {

@@ -121,9 +121,7 @@ pub fn static_optimization(
         let Some((f, df)) = *tv else { continue };
         let a = muscle_vars[m].1;
         for i in 0..n {
-            let (i0, i1) = (i.saturating_sub(1), (i + 1).min(n - 1));
-            let rate = if i1 > i0 { (states[i1][f] - states[i0][f]) / (times[i1] - times[i0]) } else { 0.0 };
-            let rate = rate.clamp(problem.controls[df].lower, problem.controls[df].upper);
+            let rate = central_difference(times, i, |k| states[k][f]).clamp(problem.controls[df].lower, problem.controls[df].upper);
             controls[i][df] = rate;
             let mp = &pre.at(times[i]).ok()?.muscles[m];
             let residual = |act: f64| model.muscles[m].compliant_implicit(act, mp.length, mp.lengthening_speed, states[i][f], rate).equilibrium_residual;
@@ -149,8 +147,7 @@ fn excitations_from_activations(problem: &Problem, model: &cadence_model::model:
         let dynamics = &model.muscles[m].activation;
         let [lo, hi] = [problem.controls[e].lower, problem.controls[e].upper];
         for i in 0..n {
-            let (i0, i1) = (i.saturating_sub(1), (i + 1).min(n - 1));
-            let rate = (states[i1][a] - states[i0][a]) / (times[i1] - times[i0]);
+            let rate = central_difference(times, i, |k| states[k][a]);
             let act = states[i][a];
             let f = |u: f64| dynamics.derivative(u, act) - rate;
             let (mut l, mut h) = (lo, hi);
@@ -172,5 +169,16 @@ fn excitations_from_activations(problem: &Problem, model: &cadence_model::model:
             }
             controls[i][e] = 0.5 * (l + h);
         }
+    }
+}
+
+/// The rate of `value` at instant `i` of `times`: central differences, one-sided at the ends
+/// (0 with a single instant).
+fn central_difference(times: &[f64], i: usize, value: impl Fn(usize) -> f64) -> f64 {
+    let (i0, i1) = (i.saturating_sub(1), (i + 1).min(times.len() - 1));
+    if i1 > i0 {
+        (value(i1) - value(i0)) / (times[i1] - times[i0])
+    } else {
+        0.0
     }
 }
